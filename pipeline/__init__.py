@@ -1,0 +1,1 @@
+"""Commands, experiment protocols, logs, tables, figures and recordings."""

@@ -1,0 +1,48 @@
+"""The box (flat base and two side walls, of infinite mass) and its prescribed height y(t).
+
+At rest the box spans 0 <= x <= box_width with its base at y = 0 (DESIGN.md Sec. 2). During a
+tap the whole box moves as y(t) = A sin(w (t - t0)) for half a period, then stops at y = 0.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+REST = 0.0
+SINE = 1.0
+KIND, AMPLITUDE, OMEGA, START = range(4)
+
+
+@njit(cache=True)
+def box_height(motion, t):
+    """Height and vertical velocity of the box at time t (the paper's tap, Sec. IV)."""
+    if motion[KIND] == SINE:
+        tau = t - motion[START]
+        if 0.0 <= tau <= math.pi / motion[OMEGA]:
+            w = motion[OMEGA]
+            return motion[AMPLITUDE] * math.sin(w * tau), motion[AMPLITUDE] * w * math.cos(w * tau)
+    return 0.0, 0.0
+
+
+@dataclass(frozen=True)
+class SineTap:
+    """y(t) = A sin(w (t - t_start)) for half a period; peak acceleration Gamma = A w^2 (in g)."""
+
+    amplitude: float
+    t_start: float
+    omega: float = 2.0
+
+    @classmethod
+    def from_gamma(cls, gamma: float, t_start: float, omega: float = 2.0) -> "SineTap":
+        return cls(amplitude=gamma / omega**2, t_start=t_start, omega=omega)
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start + math.pi / self.omega
+
+    def array(self) -> np.ndarray:
+        return np.array([SINE, self.amplitude, self.omega, self.t_start])
+
+
+AT_REST = np.array([REST, 0.0, 1.0, 0.0])

@@ -1,0 +1,35 @@
+"""The contact force law: Hookean spring-dashpot normal force and Cundall-Strack friction.
+
+Paper Eqs. (2)-(5). For a contact with unit normal n (pointing at disk i) and tangent
+t = (-n_y, n_x), the force on i is F_n n + F_t t and the torque on i (and on its partner) is
+-R F_t. The normal force is not clipped at zero: the restitution coefficient the paper quotes
+(e_n = 0.058) is that of the unclipped linear spring-dashpot.
+
+At the Coulomb cap the tangential spring is rescaled so that the spring alone sits on the
+cap, zeta = -F_t / k_s (the paper leaves this open; it is the usual Cundall-Strack choice and
+lets a sliding contact stick again as soon as the drive reverses).
+"""
+import math
+
+from numba import njit
+
+from sim.params import DT, GAMMA_N, GAMMA_S, K_N, K_S, MU
+
+
+@njit(cache=True)
+def contact_force(overlap, v_n, v_t, zeta_old, p, advance):
+    """Normal and tangential force of one contact, Eqs. (2)-(5), and the updated spring zeta.
+
+    v_n is the normal relative velocity (positive when separating), v_t the tangential
+    relative velocity at the contact point; with advance the spring integrates v_t dt first.
+    """
+    f_n = p[K_N] * overlap - p[GAMMA_N] * v_n
+    zeta = zeta_old + v_t * p[DT] if advance else zeta_old
+    f_s = -p[K_S] * zeta - p[GAMMA_S] * v_t
+    cap = p[MU] * abs(f_n)
+    if abs(f_s) > cap:
+        f_t = math.copysign(cap, f_s)
+        zeta = -f_t / p[K_S] if p[K_S] > 0.0 else 0.0
+    else:
+        f_t = f_s
+    return f_n, f_t, zeta

@@ -1,0 +1,200 @@
+"""The scene: disks, box and force law, as a frozen dataclass loaded from TOML (paper Sec. IV).
+
+Units are the paper's: diameter d, mass m and gravity g are the units of length, mass and
+acceleration, time is in sqrt(d/g). Everything is validated once, in `Scene.__post_init__`,
+so every later stage may assume a physical scene.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from sim.errors import ConfigError
+
+# Random sequential addition of disks jams near an area fraction of 0.547 in 2D; asking for
+# more than this share of the fill region would make the placement loop crawl or never end.
+MAX_FILL_FRACTION = 0.5
+
+# A contact must be resolved by at least this many steps: at 10 steps per contact the
+# restitution coefficient is still within a few percent (see tests/test_collisions.py);
+# below it the Verlet step stops following the spring at all.
+MIN_STEPS_PER_CONTACT = 10
+
+
+@dataclass(frozen=True)
+class Scene:
+    """The paper's reference scene by default: 512 disks in a box 13.91 d wide (Sec. IV)."""
+
+    n_particles: int = 512
+    box_width: float = 13.91
+    diameter: float = 1.0
+    mass: float = 1.0
+    gravity: float = 1.0
+    tilt_degrees: float = 0.0  # gravity turned towards +x by this angle; 0 is the paper's scene
+    mu: float = 0.5
+    k_n: float = 1.0e5
+    gamma_n: float = 300.0
+    k_s: float | None = None  # None: the paper's (2/7) k_n
+    gamma_s: float = 200.0
+    dt: float = 1.0e-4
+    fill_height: float = 100.0  # initial centres lie between the base and this height
+    velocity_std: float = 1.0  # Gaussian initial velocities, per component, in sqrt(g d)
+    skin: float = 0.2  # Verlet-list skin in d (the fastest in `arches bench`)
+    max_overlap: float = 0.1  # stop when an overlap exceeds this fraction of d
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        if self.k_s is None:
+            object.__setattr__(self, "k_s", 2.0 / 7.0 * self.k_n)
+        _validate(self)
+
+    @property
+    def radius(self) -> float:
+        return 0.5 * self.diameter
+
+    @property
+    def inertia(self) -> float:
+        """Moment of inertia of a uniform disk, m d^2 / 8."""
+        return self.mass * self.diameter**2 / 8.0
+
+    def replace(self, **changes) -> "Scene":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+_POSITIVE = ("box_width", "diameter", "mass", "k_n", "dt", "fill_height", "skin", "max_overlap")
+_NON_NEGATIVE = ("gravity", "mu", "gamma_n", "k_s", "gamma_s", "velocity_std")
+
+
+def _validate(scene: Scene) -> None:
+    for name in _POSITIVE + _NON_NEGATIVE:
+        value = getattr(scene, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"scene.{name} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"scene.{name} must be finite, got {value!r}")
+    for name in _POSITIVE:
+        if getattr(scene, name) <= 0:
+            raise ConfigError(f"scene.{name} must be positive, got {getattr(scene, name)!r}")
+    for name in _NON_NEGATIVE:
+        if getattr(scene, name) < 0:
+            raise ConfigError(f"scene.{name} must not be negative, got {getattr(scene, name)!r}")
+    for name in ("n_particles", "seed"):
+        value = getattr(scene, name)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"scene.{name} must be an integer, got {value!r}")
+    if scene.n_particles <= 0:
+        raise ConfigError(f"scene.n_particles must be positive, got {scene.n_particles}")
+    if scene.seed < 0:
+        raise ConfigError(f"scene.seed must not be negative, got {scene.seed}")
+    if not -90.0 <= scene.tilt_degrees <= 90.0:
+        raise ConfigError(f"scene.tilt_degrees must lie in [-90, 90], got {scene.tilt_degrees}")
+    if scene.box_width <= scene.diameter:
+        raise ConfigError(
+            f"scene.box_width = {scene.box_width} d leaves no room for a disk of diameter {scene.diameter}"
+        )
+    if scene.fill_height <= scene.diameter:
+        raise ConfigError(f"scene.fill_height = {scene.fill_height} is lower than one disk")
+    if scene.max_overlap >= 0.5:
+        raise ConfigError(f"scene.max_overlap = {scene.max_overlap} d is not a small overlap (use < 0.5)")
+    fill_area = (scene.box_width - scene.diameter) * (scene.fill_height - scene.diameter) + 1e-300
+    fraction = scene.n_particles * math.pi * scene.radius**2 / fill_area
+    if fraction > MAX_FILL_FRACTION:
+        capacity = int(MAX_FILL_FRACTION * fill_area / (math.pi * scene.radius**2))
+        raise ConfigError(
+            f"scene.n_particles = {scene.n_particles} do not fit the fill region "
+            f"{scene.box_width} x {scene.fill_height} d at random (at most {capacity}; "
+            f"raise scene.fill_height)"
+        )
+    _check_time_step(scene)
+
+
+def contact_duration(scene: Scene, reduced_mass: float) -> float:
+    """Duration pi / omega of a linear spring-dashpot contact (inf when overdamped)."""
+    omega0_sq = scene.k_n / reduced_mass
+    beta = scene.gamma_n / (2.0 * reduced_mass)
+    if beta * beta >= omega0_sq:
+        return math.inf
+    return math.pi / math.sqrt(omega0_sq - beta * beta)
+
+
+def restitution(scene: Scene, reduced_mass: float) -> float:
+    """Normal restitution exp(-beta t_c) of the linear spring-dashpot (0 when overdamped)."""
+    t_c = contact_duration(scene, reduced_mass)
+    return 0.0 if math.isinf(t_c) else math.exp(-scene.gamma_n / (2.0 * reduced_mass) * t_c)
+
+
+def max_stable_dt(scene: Scene) -> float:
+    """Largest dt that resolves every contact: MIN_STEPS_PER_CONTACT steps per contact time,
+    and explicit stability of the stiffest spring and the strongest dashpot."""
+    m = scene.mass
+    disk_disk = 0.5 * m
+    # Tangential compliance of two disks includes their rotation: 1/m + 1/m + R^2/I + R^2/I.
+    tangential = 1.0 / (2.0 / m + 2.0 * scene.radius**2 / scene.inertia)
+    # The undamped half period pi sqrt(m_red / k) bounds every contact's duration from below.
+    limits = [math.pi * math.sqrt(disk_disk / scene.k_n) / MIN_STEPS_PER_CONTACT]
+    if scene.k_s > 0:
+        limits.append(math.pi * math.sqrt(tangential / scene.k_s) / MIN_STEPS_PER_CONTACT)
+    # An explicit dashpot is stable while dt * gamma / m_reduced < 2; keep a factor 2 margin.
+    if scene.gamma_n > 0:
+        limits.append(disk_disk / scene.gamma_n)
+    if scene.gamma_s > 0:
+        limits.append(tangential / scene.gamma_s)
+    return min(limits)
+
+
+def _check_time_step(scene: Scene) -> None:
+    limit = max_stable_dt(scene)
+    if scene.dt > limit:
+        t_c = contact_duration(scene, 0.5 * scene.mass)
+        tc_text = "overdamped" if math.isinf(t_c) else f"{t_c:.4g}"
+        raise ConfigError(
+            f"scene.dt = {scene.dt:g} does not resolve a contact (disk-disk contact time {tc_text}, "
+            f"at least {MIN_STEPS_PER_CONTACT} steps per contact needed): use dt <= {limit:.3g}"
+        )
+
+
+def scene_from_dict(data: dict, where: str = "scene") -> Scene:
+    """Build a Scene from a TOML table; unknown keys are an error, not a silent default."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a table")
+    known = {f.name for f in dataclasses.fields(Scene)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]!r} in {where} (known: {', '.join(sorted(known))})")
+    values = dict(data)
+    for name in ("n_particles", "seed"):
+        # TOML writes 512 and 512.0 differently; accept an integral float for counts.
+        if isinstance(values.get(name), float) and values[name].is_integer():
+            values[name] = int(values[name])
+    for name, value in values.items():
+        if name not in ("n_particles", "seed") and isinstance(value, int) and not isinstance(value, bool):
+            values[name] = float(value)
+    return Scene(**values)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read a scene from a TOML file with a [scene] table (or the keys at top level)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    if "scene" in data:
+        extra = sorted(set(data) - {"scene"})
+        if extra:
+            raise ConfigError(f"unknown table or key {extra[0]!r} in {path}")
+        return scene_from_dict(data["scene"], f"[scene] of {path}")
+    return scene_from_dict(data, str(path))
+
+
+REFERENCE = Scene()

@@ -1,0 +1,266 @@
+"""Velocity-Verlet time stepping of disks in a box, with contact events, in one numba kernel.
+
+One call advances many steps without returning to Python. Each step: half kick with the
+forces of the previous step, drift, move the box to y(t + dt), forces at the new positions
+(dashpots see the half-step velocities, as in LAMMPS), second half kick, then the safety
+checks. Contact open/close events are written, when asked, into a preallocated int64 buffer
+of (step, kind, i, j) rows (tracker.events.CONTACT_EVENT); writing happens only on the rare
+steps where a contact changes, so a run without events pays one untaken branch there.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.box import box_height
+from sim.forces import contact_force
+from sim.neighbours import build_pairs
+from sim.params import DT, G_X, G_Y, INERTIA, MASS, MAX_OVERLAP, RADIUS, SKIN, WIDTH
+from tracker.events import BASE, CLOSE, LEFT_WALL, OPEN, RIGHT_WALL
+
+# Kernel return codes; the Python driver turns the error ones into SimulationError messages.
+DONE, EVENTS_FULL, GROW_PAIRS, ERR_OVERLAP, ERR_NONFINITE = range(5)
+# Slots of the int64 counters array.
+STEP, NEED_REBUILD, REBUILDS, FORCES_VALID = range(4)
+# Slots of the float64 clock array.
+TIME, BOX_Y, BOX_V = range(3)
+WALLS = 3  # base, left wall, right wall: columns of wall_zeta / wall_touch
+WALL_CODE = (BASE, LEFT_WALL, RIGHT_WALL)
+
+
+@njit(cache=True)
+def _emit(events, n_ev, step, kind, i, j):
+    events[n_ev, 0] = step
+    events[n_ev, 1] = kind
+    events[n_ev, 2] = i
+    events[n_ev, 3] = j
+    return n_ev + 1
+
+
+@njit(cache=True)
+def _wall_geometry(w, x, y, box_y, width, radius):
+    """Overlap and unit normal (pointing at the disk) of wall w: 0 base, 1 left, 2 right."""
+    if w == 0:
+        return radius - (y - box_y), 0.0, 1.0
+    if w == 1:
+        return radius - x, 1.0, 0.0
+    return radius - (width - x), -1.0, 0.0
+
+
+@njit(cache=True)
+def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                   nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v,
+                   advance, record, step, events, n_ev, error):
+    """Gravity plus every contact force and torque; returns (status, event count).
+
+    With advance the tangential springs integrate one step and touching flags (hence events)
+    are updated; without it the forces of the current state are evaluated and nothing changes.
+    """
+    n = pos.shape[0]
+    radius = p[RADIUS]
+    diam = 2.0 * radius
+    d2 = diam * diam
+    max_ov = p[MAX_OVERLAP]
+    gx = p[G_X] * p[MASS]
+    gy = p[G_Y] * p[MASS]
+    width = p[WIDTH]
+    for i in range(n):
+        force[i, 0] = gx
+        force[i, 1] = gy
+        torque[i] = 0.0
+    for i in range(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        vxi = vel[i, 0]
+        vyi = vel[i, 1]
+        wi = omega[i]
+        fxi = 0.0
+        fyi = 0.0
+        ti = 0.0
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < d2:
+                r = math.sqrt(r2)
+                overlap = diam - r
+                if overlap > max_ov:
+                    error[0], error[1], error[2], error[3] = step, i, j, overlap
+                    return ERR_OVERLAP, n_ev
+                nx = dx / r
+                ny = dy / r
+                vrx = vxi - vel[j, 0]
+                vry = vyi - vel[j, 1]
+                v_n = vrx * nx + vry * ny
+                v_t = -vrx * ny + vry * nx - radius * (wi + omega[j])
+                zeta = nbr_zeta[k]
+                if advance and nbr_touch[k] == 0:
+                    nbr_touch[k] = 1
+                    zeta = 0.0
+                    if record:
+                        n_ev = _emit(events, n_ev, step, OPEN, i, j)
+                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance)
+                if advance:
+                    nbr_zeta[k] = zeta
+                fx = f_n * nx - f_t * ny
+                fy = f_n * ny + f_t * nx
+                fxi += fx
+                fyi += fy
+                ti -= radius * f_t
+                force[j, 0] -= fx
+                force[j, 1] -= fy
+                torque[j] -= radius * f_t
+            elif advance and nbr_touch[k] != 0:
+                nbr_touch[k] = 0
+                nbr_zeta[k] = 0.0
+                if record:
+                    n_ev = _emit(events, n_ev, step, CLOSE, i, j)
+        for w in range(WALLS):
+            overlap, nx, ny = _wall_geometry(w, xi, yi, box_y, width, radius)
+            if overlap > 0.0:
+                if overlap > max_ov:
+                    error[0], error[1], error[2], error[3] = step, i, -1 - w, overlap
+                    return ERR_OVERLAP, n_ev
+                vrx = vxi
+                vry = vyi - box_v
+                v_n = vrx * nx + vry * ny
+                v_t = -vrx * ny + vry * nx - radius * wi
+                zeta = wall_zeta[i, w]
+                if advance and wall_touch[i, w] == 0:
+                    wall_touch[i, w] = 1
+                    zeta = 0.0
+                    if record:
+                        n_ev = _emit(events, n_ev, step, OPEN, i, -1 - w)
+                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance)
+                if advance:
+                    wall_zeta[i, w] = zeta
+                fxi += f_n * nx - f_t * ny
+                fyi += f_n * ny + f_t * nx
+                ti -= radius * f_t
+            elif advance and wall_touch[i, w] != 0:
+                wall_touch[i, w] = 0
+                wall_zeta[i, w] = 0.0
+                if record:
+                    n_ev = _emit(events, n_ev, step, CLOSE, i, -1 - w)
+        force[i, 0] += fxi
+        force[i, 1] += fyi
+        torque[i] += ti
+    return DONE, n_ev
+
+
+@njit(cache=True)
+def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
+              nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
+              ref_pos, p, motion, clock, counters, record, events, n_steps, error):
+    """Advance up to n_steps steps; returns (status, steps done, events written).
+
+    Stops early, with the state consistent at a step boundary, when the event buffer could
+    overflow in the next step (EVENTS_FULL), when the pair list needs more room (GROW_PAIRS),
+    or on a safety error (ERR_*; error holds step, disk, partner, value).
+    """
+    n = pos.shape[0]
+    dt = p[DT]
+    half = 0.5 * dt
+    inv_m = 1.0 / p[MASS]
+    inv_i = 1.0 / p[INERTIA]
+    width = p[WIDTH]
+    cutoff = 2.0 * p[RADIUS] + p[SKIN]
+    trigger2 = (0.5 * p[SKIN]) ** 2
+    n_ev = 0
+    for s in range(n_steps):
+        if counters[NEED_REBUILD] != 0:
+            m = build_pairs(pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
+                            scr_start, scr_j, scr_zeta, scr_touch)
+            if m < 0:
+                return GROW_PAIRS, s, n_ev
+            nbr_start[:] = scr_start
+            nbr_j[:m] = scr_j[:m]
+            nbr_zeta[:m] = scr_zeta[:m]
+            nbr_touch[:m] = scr_touch[:m]
+            ref_pos[:, :] = pos
+            counters[NEED_REBUILD] = 0
+            counters[REBUILDS] += 1
+        if record and n_ev + nbr_start[n] + WALLS * n > events.shape[0]:
+            return EVENTS_FULL, s, n_ev
+        if counters[FORCES_VALID] == 0:
+            compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                           nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
+                           False, False, counters[STEP], events, n_ev, error)
+            counters[FORCES_VALID] = 1
+        moved2 = 0.0
+        for i in range(n):
+            vel[i, 0] += half * force[i, 0] * inv_m
+            vel[i, 1] += half * force[i, 1] * inv_m
+            omega[i] += half * torque[i] * inv_i
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+            angle[i] += dt * omega[i]
+            dx = pos[i, 0] - ref_pos[i, 0]
+            dy = pos[i, 1] - ref_pos[i, 1]
+            moved2 = max(moved2, dx * dx + dy * dy)
+        step = counters[STEP] + 1
+        clock[TIME] += dt
+        clock[BOX_Y], clock[BOX_V] = box_height(motion, clock[TIME])
+        # The dashpots see the disks' half-step velocities, so they see the box's too.
+        box_v_half = box_height(motion, clock[TIME] - half)[1]
+        status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                                      nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
+                                      clock[BOX_Y], box_v_half, True, record, step,
+                                      events, n_ev, error)
+        counters[STEP] = step
+        if status != DONE:
+            return status, s + 1, n_ev
+        for i in range(n):
+            vel[i, 0] += half * force[i, 0] * inv_m
+            vel[i, 1] += half * force[i, 1] * inv_m
+            omega[i] += half * torque[i] * inv_i
+            # A disk cannot leave the box unnoticed: crossing a wall or the base first means an
+            # overlap beyond max_overlap, which compute_forces reports.
+            if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]) and math.isfinite(vel[i, 0])
+                    and math.isfinite(vel[i, 1]) and math.isfinite(omega[i])):
+                error[0], error[1], error[2], error[3] = step, i, 0, 0.0
+                return ERR_NONFINITE, s + 1, n_ev
+        if moved2 > trigger2:
+            counters[NEED_REBUILD] = 1
+    return DONE, n_steps, n_ev
+
+
+@njit(cache=True)
+def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_zeta, p, box_y, box_v):
+    """Every current contact as rows (i, j, overlap, zeta, F_n, F_t); j < 0 names a wall.
+
+    Forces are those of the state as it is (full-step velocities), springs as last stored.
+    """
+    n = pos.shape[0]
+    radius = p[RADIUS]
+    diam = 2.0 * radius
+    rows = []
+    for i in range(n):
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < diam * diam:
+                r = math.sqrt(r2)
+                nx = dx / r
+                ny = dy / r
+                vrx = vel[i, 0] - vel[j, 0]
+                vry = vel[i, 1] - vel[j, 1]
+                v_t = -vrx * ny + vry * nx - radius * (omega[i] + omega[j])
+                f_n, f_t, zeta = contact_force(diam - r, vrx * nx + vry * ny, v_t, nbr_zeta[k], p, False)
+                rows.append((float(i), float(j), diam - r, zeta, f_n, f_t))
+        for w in range(WALLS):
+            overlap, nx, ny = _wall_geometry(w, pos[i, 0], pos[i, 1], box_y, p[WIDTH], radius)
+            if overlap > 0.0:
+                vrx = vel[i, 0]
+                vry = vel[i, 1] - box_v
+                v_t = -vrx * ny + vry * nx - radius * omega[i]
+                f_n, f_t, zeta = contact_force(overlap, vrx * nx + vry * ny, v_t, wall_zeta[i, w], p, False)
+                rows.append((float(i), float(-1 - w), overlap, zeta, f_n, f_t))
+    out = np.empty((len(rows), 6))
+    for r in range(len(rows)):
+        for c in range(6):
+            out[r, c] = rows[r][c]
+    return out

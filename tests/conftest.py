@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+import sim
+
+
+@pytest.fixture
+def free_scene():
+    """Two-disk scene without gravity in a wide box, for collisions."""
+    return sim.Scene(n_particles=2, box_width=20.0, gravity=0.0, velocity_std=0.0, fill_height=10.0)
+
+
+def single_disk_scene(**changes):
+    base = dict(n_particles=1, box_width=100.0, velocity_std=0.0, fill_height=10.0)
+    base.update(changes)
+    return sim.Scene(**base)
+
+
+def resting_on_base(scene, x=5.0):
+    """A disk placed at its static overlap m g / k_n on the base, at rest."""
+    y = scene.radius - scene.mass * scene.gravity / scene.k_n
+    return sim.Simulation(scene, [[x, y]])
+
+
+def brute_force_contacts(positions, scene, box_y=0.0):
+    """All contacts by an O(N^2) search: set of (i, j), j < 0 for walls (tracker codes)."""
+    out = set()
+    n = len(positions)
+    d = scene.diameter
+    diff = positions[:, None, :] - positions[None, :, :]
+    dist = np.sqrt((diff**2).sum(-1))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if dist[i, j] < d:
+                out.add((i, j))
+        x, y = positions[i]
+        if y - box_y < scene.radius:
+            out.add((i, -1))
+        if x < scene.radius:
+            out.add((i, -2))
+        if scene.box_width - x < scene.radius:
+            out.add((i, -3))
+    return out

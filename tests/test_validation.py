@@ -1,0 +1,122 @@
+"""Bad scenes and flags get one clear line, from the API and from the command line."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import sim
+from sim.scene import load_scene
+
+GOOD = "n_particles = 20\nbox_width = 5.0\nfill_height = 10.0\n"
+
+BAD = {
+    "zero disks": ("[scene]\nn_particles = 0\n", "n_particles must be positive"),
+    "negative disks": ("[scene]\nn_particles = -5\n", "n_particles must be positive"),
+    "fractional disks": ("[scene]\nn_particles = 3.5\n", "n_particles must be an integer"),
+    "zero stiffness": ("[scene]\nk_n = 0\n", "k_n must be positive"),
+    "negative stiffness": ("[scene]\nk_n = -1e5\n", "k_n must be positive"),
+    "zero dt": ("[scene]\ndt = 0\n", "dt must be positive"),
+    "negative friction": ("[scene]\nmu = -0.1\n", "mu must not be negative"),
+    "box narrower than a disk": ("[scene]\nbox_width = 0.5\n", "leaves no room for a disk"),
+    "too many disks": ("[scene]\nn_particles = 5000\n", "do not fit the fill region"),
+    "unknown key": ("[scene]\nfrictoin = 0.3\n", "unknown key 'frictoin' in [scene]"),
+    "unknown table": ("[scen]\nmu = 0.3\n", "unknown key 'scen' in"),
+    "coarse dt": ("[scene]\ndt = 0.01\n", "does not resolve a contact"),
+    "not a number": ('[scene]\ngamma_n = "high"\n', "gamma_n must be a number"),
+    "tilt out of range": ("[scene]\ntilt_degrees = 120\n", "tilt_degrees must lie in"),
+    "not toml": ("[scene\nmu = 0.3\n", "is not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_scene_is_one_clear_line(tmp_path, name):
+    text, expected = BAD[name]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(sim.ConfigError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert expected in message and "\n" not in message
+
+
+def test_coarse_dt_says_contact_time_and_safe_dt():
+    with pytest.raises(sim.ConfigError) as info:
+        sim.Scene(dt=0.01)
+    message = str(info.value)
+    safe = sim.max_stable_dt(sim.Scene())
+    assert "contact time 0.00947" in message and f"dt <= {safe:.3g}" in message
+    sim.Scene(dt=safe)  # the dt it names is accepted
+
+
+def _arches(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+@pytest.mark.parametrize("name", ["zero dt", "unknown key", "not toml"])
+def test_cli_reports_bad_config_in_one_line(tmp_path, name):
+    path = tmp_path / "bad.toml"
+    path.write_text(BAD[name][0])
+    out = _arches("demo", "--config", str(path))
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and BAD[name][1] in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_cli_missing_file_and_bad_flags(tmp_path):
+    for args, expected in [(("demo", "--config", str(tmp_path / "none.toml")), "cannot read"),
+                           (("demo", "--seed", "x"), "invalid int value"),
+                           (("demo", "--seed", "-3"), "--seed must not be negative"),
+                           (("frobnicate",), "invalid choice")]:
+        out = _arches(*args)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and expected in out.stderr, out.stderr
+
+
+def test_cli_reports_a_blow_up_in_one_line(tmp_path):
+    path = tmp_path / "soft.toml"
+    path.write_text(GOOD + "k_n = 10.0\n")  # springs so soft that the first impacts sink deep
+    out = _arches("demo", "--config", str(path), "--quiet")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "overlaps" in out.stderr and "more than scene.max_overlap" in out.stderr
+
+
+def test_fast_impact_stops_with_step_disk_and_cause(free_scene):
+    s = sim.Simulation(free_scene, [[9.0, 5.0], [11.0, 5.0]], [[600.0, 0.0], [-600.0, 0.0]])
+    with pytest.raises(sim.SimulationError) as info:
+        s.run(1000)
+    message = str(info.value)
+    assert message.startswith("step ") and "disk 0 overlaps disk 1 by" in message
+
+
+def test_non_finite_value_stops_with_step_and_disk(free_scene):
+    s = sim.Simulation(free_scene, [[5.0, 5.0], [15.0, 5.0]])
+    s.run(10)
+    s._vel[1, 0] = np.nan  # what a diverging force would leave behind
+    with pytest.raises(sim.SimulationError, match=r"^step 11: disk 1 has a non-finite"):
+        s.run(10)
+
+
+def test_positions_outside_the_box_are_refused(free_scene):
+    with pytest.raises(sim.ConfigError, match="outside the box"):
+        sim.Simulation(free_scene, [[-1.0, 5.0], [15.0, 5.0]])
+    with pytest.raises(sim.ConfigError, match="non-finite"):
+        sim.Simulation(free_scene, [[np.inf, 5.0], [15.0, 5.0]])
+
+
+def test_demo_prints_what_it_measured(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(GOOD)
+    out = _arches("demo", "--config", str(path), "--quiet")
+    assert out.returncode == 0, out.stderr
+    for label in ("simulated time", "steps/s", "kinetic energy", "bed height", "packing fraction",
+                  "coordination z"):
+        assert label in out.stdout
+
+
+def test_reference_toml_is_the_default_scene():
+    from pathlib import Path
+
+    path = Path(sim.__file__).parent / "scenes" / "reference.toml"
+    assert load_scene(path) == sim.Scene() == sim.REFERENCE
+    assert sim.Scene().k_s == pytest.approx(2.0 / 7.0 * 1e5)

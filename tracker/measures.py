@@ -1,0 +1,37 @@
+"""Measures of one configuration (DESIGN.md Sec. 4): packing fraction in a bulk band, z.
+
+Plain numpy: arrays in, numbers out.
+"""
+import numpy as np
+
+# The bulk band leaves out the layers that order against the base and the rough free surface.
+BAND_BOTTOM = 2.0  # band starts this many d above the base
+BAND_TOP = 3.0  # and ends this many d below the top of the highest disk
+
+
+def band(y: np.ndarray, diameter: float = 1.0) -> tuple[float, float]:
+    """The bulk band [2 d, top - 3 d], top = highest disk centre + d/2 (empty if the bed is thin)."""
+    top = float(np.max(y)) + 0.5 * diameter
+    return BAND_BOTTOM * diameter, max(BAND_BOTTOM * diameter, top - BAND_TOP * diameter)
+
+
+def disk_area_between(y: np.ndarray, radius: float, lo: float, hi: float) -> np.ndarray:
+    """Exact area of each disk (centre height y) that lies between the lines y = lo and y = hi."""
+    def below(h):  # area of the disk below the line y = h
+        u = np.clip((h - y) / radius, -1.0, 1.0)
+        return radius**2 * (np.arccos(-u) - (-u) * np.sqrt(1.0 - u * u))
+    return below(hi) - below(lo)
+
+
+def packing_fraction(positions: np.ndarray, box_width: float, diameter: float = 1.0) -> float:
+    """phi: disk area inside the bulk band over the band's area (disks clipped exactly)."""
+    lo, hi = band(positions[:, 1], diameter)
+    if hi <= lo:
+        return float("nan")
+    area = disk_area_between(positions[:, 1], 0.5 * diameter, lo, hi).sum()
+    return float(area / (box_width * (hi - lo)))
+
+
+def coordination(n_particles: int, i: np.ndarray, j: np.ndarray) -> float:
+    """z: contacts per disk; a disk-disk contact counts for both disks, a wall contact once."""
+    return float((len(i) + np.count_nonzero(np.asarray(j) >= 0)) / n_particles)
