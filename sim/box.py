@@ -25,6 +25,15 @@ def box_height(motion, t):
     return 0.0, 0.0
 
 
+@njit(cache=True)
+def box_is_moving(motion, t):
+    """True while a tap is under way (the settle count waits for the box to stop)."""
+    if motion[KIND] == SINE:
+        tau = t - motion[START]
+        return 0.0 <= tau <= math.pi / motion[OMEGA]
+    return False
+
+
 @dataclass(frozen=True)
 class SineTap:
     """y(t) = A sin(w (t - t_start)) for half a period; peak acceleration Gamma = A w^2 (in g)."""

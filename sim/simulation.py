@@ -1,13 +1,14 @@
 """The public simulator: a scene's state, advanced by the numba kernel in chunks of steps.
 
     sim = Simulation.random(Scene(), seed=3)        # the paper's random start
-    sim.run(10_000)                                 # or sim.run_until(cond, max_steps=...)
-    sim.positions, sim.velocities, sim.spins, sim.contacts()
+    sim.run(10_000)                                 # or run_until(...), run_until_settled(...)
+    sim.positions, sim.velocities, sim.spins, sim.contacts(), sim.n_left, sim.n_right
 
 Python only runs between chunks; every per-step loop is inside sim.step.run_steps.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -17,22 +18,39 @@ from sim.errors import ConfigError, SimulationError
 from sim.params import G_X, G_Y, pack
 from sim.placement import random_bed
 from sim.scene import Scene
-from tracker.events import WALL_NAMES, contact_batch
+from tracker.events import UNDEFINED, WALL_NAMES, EventBatch, contact_batch, support_batch
 
 CONTACT = np.dtype([("i", "<i8"), ("j", "<i8"), ("overlap", "<f8"), ("zeta", "<f8"),
                     ("f_n", "<f8"), ("f_t", "<f8")])
 
-# Half-list pairs per disk reserved at start; a dense bed with skin 0.3 d needs about 3.
+# Half-list pairs per disk reserved at start; a dense bed with skin 0.2 d needs about 3.
 PAIRS_PER_DISK = 8
-# Rows of the event buffer beyond the worst case of one step (every pair and wall slot flips).
+# Rows of the event buffers beyond the worst case of one step (every pair and slot flips).
 EVENT_ROWS = 1 << 16
+
+# The paper's settle criterion: supports unchanged for 10^4 steps (Sec. IV) ...
+SETTLE_STEPS = 10_000
+# ... counted only while the kinetic energy per disk is below this (in m g d). A bed in free
+# flight after a strong tap keeps every support undefined, hence "unchanged", for longer than
+# 10^4 steps; it moves at about A w ~ 1 sqrt(g d) and is below 1e-4 (speed 0.014) only within
+# 0.014 sqrt(d/g) = 140 steps of its apex. A resting bed sits near 1e-7.
+SETTLE_KE = 1e-4
+
+
+@dataclass(frozen=True)
+class SettleResult:
+    """How a run_until_settled ended: settled (True) or stopped at max_steps (False)."""
+
+    settled: bool
+    steps: int
 
 
 class Simulation:
-    """Disks of one scene in its box: positions, velocities, spins, contacts, box motion."""
+    """Disks of one scene in its box: positions, velocities, spins, contacts, supports."""
 
     def __init__(self, scene: Scene, positions, velocities=None, spins=None, angles=None,
-                 events: bool = False, event_sink: Callable[[np.ndarray], None] | None = None):
+                 supports: bool = True, events: bool = False,
+                 event_sink: Callable[[EventBatch], None] | None = None):
         n = scene.n_particles
         self.scene = scene
         self._pos = _array(positions, (n, 2), "positions")
@@ -46,17 +64,20 @@ class Simulation:
         self._torque = np.zeros(n)
         self._wall_zeta = np.zeros((n, kernel.WALLS))
         self._wall_touch = np.zeros((n, kernel.WALLS), np.uint8)
+        self._n_left = np.full(n, UNDEFINED, np.int64)
+        self._n_right = np.full(n, UNDEFINED, np.int64)
         self._alloc_pairs(PAIRS_PER_DISK * n)
         self._ref_pos = np.zeros((n, 2))
         self._motion = box.AT_REST.copy()
         self._clock = np.zeros(3)
-        self._counters = np.zeros(4, np.int64)
+        self._counters = np.zeros(kernel.N_COUNTERS, np.int64)
         self._counters[kernel.NEED_REBUILD] = 1
         self._error = np.zeros(4)
+        self.track_supports = bool(supports)
         self.record_events = bool(events or event_sink is not None)
         self._sink = event_sink
-        self._pending: list[np.ndarray] = []
-        self._events = np.zeros((self._event_rows(), 4), np.int64)
+        self._pending: list[EventBatch] = []
+        self._alloc_events()
 
     @classmethod
     def random(cls, scene: Scene, seed: int | None = None, **kwargs) -> "Simulation":
@@ -82,6 +103,16 @@ class Simulation:
         return self._angle.copy()
 
     @property
+    def n_left(self) -> np.ndarray:
+        """Left support of each disk: a disk index, -1 wall or base, -2 undefined (Sec. III)."""
+        return self._n_left.copy()
+
+    @property
+    def n_right(self) -> np.ndarray:
+        """Right support of each disk: a disk index, -1 wall or base, -2 undefined (Sec. III)."""
+        return self._n_right.copy()
+
+    @property
     def time(self) -> float:
         return float(self._clock[kernel.TIME])
 
@@ -100,6 +131,16 @@ class Simulation:
     @property
     def n_rebuilds(self) -> int:
         return int(self._counters[kernel.REBUILDS])
+
+    @property
+    def unchanged_steps(self) -> int:
+        """Steps since the supports last changed (or the box moved, or the bed was not at rest)."""
+        return int(self._counters[kernel.UNCHANGED])
+
+    @property
+    def protocol_cap_hits(self) -> int:
+        """Times a disk's protocol iteration hit its pass limit without a fixed point (expect 0)."""
+        return int(self._counters[kernel.STUCK])
 
     def contacts(self) -> np.ndarray:
         """Current contacts (overlap > 0): i, j (j < 0 a wall), overlap, spring zeta, F_n, F_t."""
@@ -129,24 +170,7 @@ class Simulation:
 
     def run(self, n_steps: int) -> "Simulation":
         """Advance n_steps time steps (events, if recorded, reach the sink before returning)."""
-        if n_steps < 0:
-            raise ValueError("n_steps must not be negative")
-        left = int(n_steps)
-        while left > 0:
-            status, done, n_ev = kernel.run_steps(
-                self._pos, self._vel, self._angle, self._omega, self._force, self._torque,
-                self._wall_zeta, self._wall_touch, self._nbr_start, self._nbr_j, self._nbr_zeta,
-                self._nbr_touch, self._scr_start, self._scr_j, self._scr_zeta, self._scr_touch,
-                self._ref_pos, self._p, self._motion, self._clock, self._counters,
-                self.record_events, self._events, left, self._error)
-            left -= done
-            if n_ev:
-                self._deliver(self._events[:n_ev].copy())
-            if status == kernel.GROW_PAIRS:
-                self._alloc_pairs(2 * len(self._nbr_j), keep=True)
-                self._events = np.zeros((self._event_rows(), 4), np.int64)
-            elif status not in (kernel.DONE, kernel.EVENTS_FULL):
-                raise SimulationError(self._error_message(status))
+        self._advance(n_steps, settle_steps=0, ke_per_disk=SETTLE_KE)
         return self
 
     def run_until(self, condition: Callable[["Simulation"], bool], max_steps: int,
@@ -164,21 +188,118 @@ class Simulation:
                 return True
         return False
 
-    def take_events(self) -> np.ndarray:
-        """Contact events recorded since the last call (when no sink was given)."""
+    def run_until_settled(self, max_steps: int, settle_steps: int = SETTLE_STEPS,
+                          ke_per_disk: float = SETTLE_KE, progress: Callable[["Simulation"], None] | None = None,
+                          progress_every: int = 50_000) -> SettleResult:
+        """Run until the supports are unchanged for settle_steps steps (the paper's criterion,
+        counted once the box is at rest and the kinetic energy per disk is below ke_per_disk),
+        or until max_steps steps have passed."""
+        if not self.track_supports:
+            raise ValueError("run_until_settled needs a Simulation with supports=True")
+        if settle_steps <= 0:
+            raise ValueError("settle_steps must be positive")
+        start = self.step
+        while self.step - start < max_steps:
+            chunk = min(progress_every, max_steps - (self.step - start))
+            if self._advance(chunk, settle_steps, ke_per_disk):
+                return SettleResult(True, self.step - start)
+            if progress is not None:
+                progress(self)
+        return SettleResult(False, self.step - start)
+
+    def take_events(self) -> EventBatch:
+        """Events recorded since the last call (when no sink was given)."""
         batches, self._pending = self._pending, []
-        return np.concatenate(batches) if batches else contact_batch(np.zeros((0, 4), np.int64))
+        return EventBatch.concatenate(batches)
+
+    # -- checkpoints: everything the next step depends on --
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        """The state as named arrays; from_checkpoint continues it bit for bit."""
+        n = self.scene.n_particles
+        m = int(self._nbr_start[n])
+        touching = self._nbr_touch[:m] != 0
+        owner = np.repeat(np.arange(n), np.diff(self._nbr_start))
+        return {
+            "positions": self._pos.copy(), "velocities": self._vel.copy(), "spins": self._omega.copy(),
+            "angles": self._angle.copy(), "forces": self._force.copy(), "torques": self._torque.copy(),
+            "n_left": self._n_left.copy(), "n_right": self._n_right.copy(),
+            "pair_i": owner[touching], "pair_j": self._nbr_j[:m][touching].copy(),
+            "pair_zeta": self._nbr_zeta[:m][touching].copy(),
+            "wall_zeta": self._wall_zeta.copy(), "wall_touch": self._wall_touch.astype(np.int64),
+            "clock": self._clock.copy(), "counters": self._counters.copy(), "motion": self._motion.copy(),
+        }
+
+    @classmethod
+    def from_checkpoint(cls, scene: Scene, state: dict, **kwargs) -> "Simulation":
+        """A Simulation that continues a checkpoint exactly (the pair list is rebuilt; pairs
+        that do not touch carry nothing, so any list gives the same bits)."""
+        n = scene.n_particles
+        try:
+            sim = cls(scene, state["positions"], state["velocities"], state["spins"], state["angles"], **kwargs)
+            sim._force[:] = np.reshape(state["forces"], (n, 2))
+            sim._torque[:] = np.reshape(state["torques"], n)
+            sim._n_left[:] = state["n_left"]
+            sim._n_right[:] = state["n_right"]
+            sim._wall_zeta[:] = np.reshape(state["wall_zeta"], (n, kernel.WALLS))
+            sim._wall_touch[:] = np.reshape(state["wall_touch"], (n, kernel.WALLS))
+            sim._clock[:] = state["clock"]
+            sim._counters[:] = state["counters"]
+            sim._motion = np.array(state["motion"], dtype=np.float64)
+            pair_i, pair_j = np.asarray(state["pair_i"]), np.asarray(state["pair_j"])
+            pair_zeta = np.asarray(state["pair_zeta"], dtype=np.float64)
+        except (KeyError, ValueError) as exc:
+            raise ConfigError(f"checkpoint does not fit this scene: {exc}") from None
+        # Seed a pair list holding just the touching pairs; the forced rebuild merges them in.
+        order = np.lexsort((pair_j, pair_i))
+        counts = np.bincount(pair_i, minlength=n)
+        if len(order) > len(sim._nbr_j):
+            sim._alloc_pairs(2 * len(order))
+        sim._nbr_start[1:] = np.cumsum(counts)
+        sim._nbr_j[:len(order)] = pair_j[order]
+        sim._nbr_zeta[:len(order)] = pair_zeta[order]
+        sim._nbr_touch[:len(order)] = 1
+        sim._counters[kernel.NEED_REBUILD] = 1
+        sim._counters[kernel.FORCES_VALID] = 1
+        return sim
 
     # -- internals --
-    def _deliver(self, rows: np.ndarray) -> None:
-        batch = contact_batch(rows)
+    def _advance(self, n_steps: int, settle_steps: int, ke_per_disk: float) -> bool:
+        """Run the kernel for up to n_steps; True if it stopped because the bed settled."""
+        if n_steps < 0:
+            raise ValueError("n_steps must not be negative")
+        settle = np.array([float(settle_steps), float(ke_per_disk)])
+        left = int(n_steps)
+        while left > 0:
+            status, done, n_ev, n_sup = kernel.run_steps(
+                self._pos, self._vel, self._angle, self._omega, self._force, self._torque,
+                self._wall_zeta, self._wall_touch, self._nbr_start, self._nbr_j, self._nbr_zeta,
+                self._nbr_touch, self._scr_start, self._scr_j, self._scr_zeta, self._scr_touch,
+                self._ref_pos, self._full_start, self._full_j, self._n_left, self._n_right,
+                self._p, self._motion, self._clock, self._counters, settle,
+                self.track_supports, self.record_events, self._events, self._sup_events, left, self._error)
+            left -= done
+            if n_ev or n_sup:
+                self._deliver(EventBatch(contact_batch(self._events[:n_ev].copy()),
+                                         support_batch(self._sup_events[:n_sup].copy())))
+            if status == kernel.SETTLED:
+                return True
+            if status == kernel.GROW_PAIRS:
+                self._alloc_pairs(2 * len(self._nbr_j), keep=True)
+                self._alloc_events()
+            elif status not in (kernel.DONE, kernel.EVENTS_FULL):
+                raise SimulationError(self._error_message(status))
+        return False
+
+    def _deliver(self, batch: EventBatch) -> None:
         if self._sink is not None:
             self._sink(batch)
         else:
             self._pending.append(batch)
 
-    def _event_rows(self) -> int:
-        return EVENT_ROWS + len(self._nbr_j) + kernel.WALLS * self.scene.n_particles
+    def _alloc_events(self) -> None:
+        n = self.scene.n_particles
+        self._events = np.zeros((EVENT_ROWS + len(self._nbr_j) + kernel.WALLS * n, 4), np.int64)
+        self._sup_events = np.zeros((EVENT_ROWS + 2 * n, 5), np.int64)
 
     def _alloc_pairs(self, capacity: int, keep: bool = False) -> None:
         n = self.scene.n_particles
@@ -195,6 +316,8 @@ class Simulation:
         self._scr_j = np.zeros(capacity, np.int64)
         self._scr_zeta = np.zeros(capacity)
         self._scr_touch = np.zeros(capacity, np.uint8)
+        self._full_start = np.zeros(n + 1, np.int64)
+        self._full_j = np.zeros(2 * capacity, np.int64)
 
     def _error_message(self, status: int) -> str:
         step, i, j, value = self._error

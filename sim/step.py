@@ -2,8 +2,8 @@
 
 One call advances many steps without returning to Python. Each step: half kick with the
 forces of the previous step, drift, move the box to y(t + dt), forces at the new positions
-(dashpots see the half-step velocities, as in LAMMPS), second half kick, then the safety
-checks. Contact open/close events are written, when asked, into a preallocated int64 buffer
+(dashpots see the half-step velocities, as in LAMMPS), second half kick, the safety checks,
+then the support protocol and the settle count. Contact open/close events are written, when asked, into a preallocated int64 buffer
 of (step, kind, i, j) rows (tracker.events.CONTACT_EVENT); writing happens only on the rare
 steps where a contact changes, so a run without events pays one untaken branch there.
 """
@@ -12,16 +12,18 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.box import box_height
+from sim.box import box_height, box_is_moving
 from sim.forces import contact_force
 from sim.neighbours import build_pairs
 from sim.params import DT, G_X, G_Y, INERTIA, MASS, MAX_OVERLAP, RADIUS, SKIN, WIDTH
+from sim.supports import full_rows, update_supports
 from tracker.events import BASE, CLOSE, LEFT_WALL, OPEN, RIGHT_WALL
 
 # Kernel return codes; the Python driver turns the error ones into SimulationError messages.
-DONE, EVENTS_FULL, GROW_PAIRS, ERR_OVERLAP, ERR_NONFINITE = range(5)
+DONE, EVENTS_FULL, GROW_PAIRS, SETTLED, ERR_OVERLAP, ERR_NONFINITE = range(6)
 # Slots of the int64 counters array.
-STEP, NEED_REBUILD, REBUILDS, FORCES_VALID = range(4)
+STEP, NEED_REBUILD, REBUILDS, FORCES_VALID, UNCHANGED, STUCK = range(6)
+N_COUNTERS = 6
 # Slots of the float64 clock array.
 TIME, BOX_Y, BOX_V = range(3)
 WALLS = 3  # base, left wall, right wall: columns of wall_zeta / wall_touch
@@ -152,37 +154,50 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
 @njit(cache=True)
 def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
               nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
-              ref_pos, p, motion, clock, counters, record, events, n_steps, error):
-    """Advance up to n_steps steps; returns (status, steps done, events written).
+              ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
+              track, record, events, sup_events, n_steps, error):
+    """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
 
-    Stops early, with the state consistent at a step boundary, when the event buffer could
+    With track, the support protocol runs after every step (sim.supports). With settle[0] > 0
+    the run stops (SETTLED) once n_left/n_right have not changed for settle[0] steps, counted
+    only while the box is at rest and the kinetic energy per disk is below settle[1].
+    Stops early, with the state consistent at a step boundary, when an event buffer could
     overflow in the next step (EVENTS_FULL), when the pair list needs more room (GROW_PAIRS),
     or on a safety error (ERR_*; error holds step, disk, partner, value).
     """
     n = pos.shape[0]
     dt = p[DT]
     half = 0.5 * dt
-    inv_m = 1.0 / p[MASS]
-    inv_i = 1.0 / p[INERTIA]
+    mass = p[MASS]
+    inertia = p[INERTIA]
+    inv_m = 1.0 / mass
+    inv_i = 1.0 / inertia
+    radius = p[RADIUS]
     width = p[WIDTH]
-    cutoff = 2.0 * p[RADIUS] + p[SKIN]
+    cutoff = 2.0 * radius + p[SKIN]
     trigger2 = (0.5 * p[SKIN]) ** 2
+    settle_steps = settle[0]
+    ke_limit = settle[1] * n
     n_ev = 0
+    n_sup = 0
     for s in range(n_steps):
         if counters[NEED_REBUILD] != 0:
             m = build_pairs(pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
                             scr_start, scr_j, scr_zeta, scr_touch)
             if m < 0:
-                return GROW_PAIRS, s, n_ev
+                return GROW_PAIRS, s, n_ev, n_sup
             nbr_start[:] = scr_start
             nbr_j[:m] = scr_j[:m]
             nbr_zeta[:m] = scr_zeta[:m]
             nbr_touch[:m] = scr_touch[:m]
             ref_pos[:, :] = pos
+            if track:
+                full_rows(n, nbr_start, nbr_j, full_start, full_j)
             counters[NEED_REBUILD] = 0
             counters[REBUILDS] += 1
-        if record and n_ev + nbr_start[n] + WALLS * n > events.shape[0]:
-            return EVENTS_FULL, s, n_ev
+        if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
+                       or n_sup + 2 * n > sup_events.shape[0]):
+            return EVENTS_FULL, s, n_ev, n_sup
         if counters[FORCES_VALID] == 0:
             compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                            nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
@@ -210,7 +225,8 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
                                       events, n_ev, error)
         counters[STEP] = step
         if status != DONE:
-            return status, s + 1, n_ev
+            return status, s + 1, n_ev, n_sup
+        kinetic = 0.0
         for i in range(n):
             vel[i, 0] += half * force[i, 0] * inv_m
             vel[i, 1] += half * force[i, 1] * inv_m
@@ -220,10 +236,22 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
             if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]) and math.isfinite(vel[i, 0])
                     and math.isfinite(vel[i, 1]) and math.isfinite(omega[i])):
                 error[0], error[1], error[2], error[3] = step, i, 0, 0.0
-                return ERR_NONFINITE, s + 1, n_ev
+                return ERR_NONFINITE, s + 1, n_ev, n_sup
+            kinetic += mass * (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + inertia * omega[i] * omega[i]
         if moved2 > trigger2:
             counters[NEED_REBUILD] = 1
-    return DONE, n_steps, n_ev
+        if track:
+            n_sup, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j,
+                                                    clock[BOX_Y], clock[BOX_V], radius, width,
+                                                    step, record, sup_events, n_sup)
+            counters[STUCK] += stuck
+            if changed > 0 or box_is_moving(motion, clock[TIME]) or 0.5 * kinetic > ke_limit:
+                counters[UNCHANGED] = 0
+            else:
+                counters[UNCHANGED] += 1
+            if settle_steps > 0 and counters[UNCHANGED] >= settle_steps:
+                return SETTLED, s + 1, n_ev, n_sup
+    return DONE, n_steps, n_ev, n_sup
 
 
 @njit(cache=True)

@@ -19,7 +19,7 @@ def _collide(scene, wall: bool, phase: float):
     else:
         s = sim.Simulation(scene, [[9.0 + shift, 5.0], [11.0 - shift, 5.0]], [[0.5, 0.0], [-0.5, 0.0]], events=True)
     s.run(int(round(1.5 / scene.dt)))
-    events = s.take_events()
+    events = s.take_events().contact
     assert list(events["kind"]) == [1, 0], "exactly one contact opened and closed"
     v = s.velocities
     e = v[0, 0] if wall else v[1, 0] - v[0, 0]

@@ -13,7 +13,9 @@ def _run(scene, seed, steps=60000):
 
 
 def _fingerprint(s):
-    return (s.positions.tobytes(), s.velocities.tobytes(), s.spins.tobytes(), s.take_events().tobytes())
+    events = s.take_events()
+    return (s.positions.tobytes(), s.velocities.tobytes(), s.spins.tobytes(), s.n_left.tobytes(),
+            s.n_right.tobytes(), events.contact.tobytes(), events.support.tobytes())
 
 
 def test_same_seed_is_bit_identical():

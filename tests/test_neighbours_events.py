@@ -4,7 +4,7 @@ import numpy as np
 import sim
 import sim.simulation as simulation
 from conftest import brute_force_contacts
-from tracker.events import CLOSE, CONTACT_EVENT, OPEN
+from tracker.events import CLOSE, CONTACT_EVENT, OPEN, EventBatch
 
 SCENE = sim.Scene(n_particles=100, box_width=8.0, fill_height=25.0)
 
@@ -32,7 +32,7 @@ def test_contacts_match_brute_force_and_events_fold_to_them():
     batches = []
     for _ in range(8):
         s.run(10000)
-        batches.append(s.take_events())
+        batches.append(s.take_events().contact)
         current = _contact_set(s)
         assert current == brute_force_contacts(s.positions, SCENE)
     events = np.concatenate(batches)
@@ -55,5 +55,7 @@ def test_small_buffers_change_nothing(monkeypatch):
     s = sim.Simulation.random(SCENE, seed=5, event_sink=got.append)
     s.run(60000)
     assert len(got) > 10
-    assert np.array_equal(np.concatenate(got), ref_events)
+    got = EventBatch.concatenate(got)
+    assert len(ref_events.support) > 100
+    assert np.array_equal(got.contact, ref_events.contact) and np.array_equal(got.support, ref_events.support)
     assert np.array_equal(s.positions, ref.positions)

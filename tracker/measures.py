@@ -1,8 +1,10 @@
-"""Measures of one configuration (DESIGN.md Sec. 4): packing fraction in a bulk band, z.
+"""Measures of one configuration (DESIGN.md Sec. 4): phi in a bulk band, z, z_support.
 
 Plain numpy: arrays in, numbers out.
 """
 import numpy as np
+
+from tracker.events import UNDEFINED
 
 # The bulk band leaves out the layers that order against the base and the rough free surface.
 BAND_BOTTOM = 2.0  # band starts this many d above the base
@@ -19,7 +21,7 @@ def disk_area_between(y: np.ndarray, radius: float, lo: float, hi: float) -> np.
     """Exact area of each disk (centre height y) that lies between the lines y = lo and y = hi."""
     def below(h):  # area of the disk below the line y = h
         u = np.clip((h - y) / radius, -1.0, 1.0)
-        return radius**2 * (np.arccos(-u) - (-u) * np.sqrt(1.0 - u * u))
+        return radius**2 * (np.arccos(-u) + u * np.sqrt(1.0 - u * u))
     return below(hi) - below(lo)
 
 
@@ -35,3 +37,21 @@ def packing_fraction(positions: np.ndarray, box_width: float, diameter: float = 
 def coordination(n_particles: int, i: np.ndarray, j: np.ndarray) -> float:
     """z: contacts per disk; a disk-disk contact counts for both disks, a wall contact once."""
     return float((len(i) + np.count_nonzero(np.asarray(j) >= 0)) / n_particles)
+
+
+def undefined_slots(n_left, n_right) -> int:
+    return int(np.count_nonzero(np.asarray(n_left) == UNDEFINED) + np.count_nonzero(np.asarray(n_right) == UNDEFINED))
+
+
+def z_support(n_left, n_right, n_mutual: int) -> float:
+    """2 (R - M) / N: R defined support slots (a disk, wall or base), M mutually stable pairs."""
+    n = len(n_left)
+    defined = 2 * n - undefined_slots(n_left, n_right)
+    return 2.0 * (defined - n_mutual) / n
+
+
+def z_support_eq1(n_of_s) -> float:
+    """The paper's Eq. (1): 2 (1 + sum_s n(s) / N), with n(1) the disks in no arch."""
+    n_of_s = np.asarray(n_of_s)
+    n = int(np.sum(np.arange(len(n_of_s)) * n_of_s))
+    return 2.0 * (1.0 + n_of_s.sum() / n)

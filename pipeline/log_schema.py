@@ -1,0 +1,116 @@
+"""The MCAP log of one bed (DESIGN.md Sec. 5, a contract): topics, message schemas, versions.
+
+| topic           | encoding                 | one message holds                                   |
+| /run            | json (jsonschema)        | scene, protocol, seed, program and format version   |
+| /events/contact | protobuf ContactEvents   | a batch of contact events, packed columns           |
+| /events/support | protobuf SupportEvents   | a batch of support changes, packed columns          |
+| /taps           | json (jsonschema)        | tap started / settled (digest) / unsettled          |
+| /frames         | protobuf Frame           | positions, angles, velocities, spins of every disk  |
+| /checkpoint     | protobuf Checkpoint      | everything needed to continue the bed bit for bit   |
+
+log_time is the simulation time since the start of the bed in nanoseconds, the time unit
+sqrt(d/g) counting as one second. Bulk batches are protobuf with packed fixed-width fields
+(pipeline/protobuf.py; benchmarks/log_overhead.py measures the cost), small messages JSON.
+A reader refuses a log whose format version is newer than FORMAT_VERSION.
+"""
+from __future__ import annotations
+
+import json
+from importlib import metadata
+
+from pipeline.protobuf import Field, MessageType, file_descriptor_set
+
+FORMAT = "arches-log"
+FORMAT_VERSION = 1
+PACKAGE = "arches.v1"
+
+RUN, CONTACT, SUPPORT, TAPS, FRAMES, CHECKPOINT = (
+    "/run", "/events/contact", "/events/support", "/taps", "/frames", "/checkpoint")
+TOPICS = (RUN, CONTACT, SUPPORT, TAPS, FRAMES, CHECKPOINT)
+
+
+def _fields(*spec) -> tuple[Field, ...]:
+    out = []
+    for number, item in enumerate(spec, start=1):
+        name, kind = item[:2]
+        out.append(Field(name, number, kind, repeated=len(item) < 3))
+    return tuple(out)
+
+
+CONTACT_EVENTS = MessageType("ContactEvents", _fields(
+    ("step", "sfixed64"), ("kind", "sfixed32"), ("i", "sfixed32"), ("j", "sfixed32")))
+SUPPORT_EVENTS = MessageType("SupportEvents", _fields(
+    ("step", "sfixed64"), ("i", "sfixed32"), ("side", "sfixed32"), ("old_value", "sfixed32"),
+    ("new_value", "sfixed32")))
+FRAME = MessageType("Frame", _fields(
+    ("tap", "sfixed64", "scalar"), ("step", "sfixed64", "scalar"), ("time", "double", "scalar"),
+    ("box_y", "double", "scalar"), ("x", "double"), ("y", "double"), ("angle", "double"),
+    ("vx", "double"), ("vy", "double"), ("omega", "double")))
+# The arrays of sim.Simulation.checkpoint(), flattened, plus where the bed stood.
+CHECKPOINT_ARRAYS = (
+    ("positions", "double"), ("velocities", "double"), ("spins", "double"), ("angles", "double"),
+    ("forces", "double"), ("torques", "double"), ("n_left", "sfixed64"), ("n_right", "sfixed64"),
+    ("pair_i", "sfixed64"), ("pair_j", "sfixed64"), ("pair_zeta", "double"), ("wall_zeta", "double"),
+    ("wall_touch", "sfixed64"), ("clock", "double"), ("counters", "sfixed64"), ("motion", "double"))
+CHECKPOINT_MSG = MessageType("Checkpoint", _fields(
+    ("tap", "sfixed64", "scalar"), ("step", "sfixed64", "scalar"), *CHECKPOINT_ARRAYS))
+
+PROTO_MESSAGES = {CONTACT: CONTACT_EVENTS, SUPPORT: SUPPORT_EVENTS, FRAMES: FRAME, CHECKPOINT: CHECKPOINT_MSG}
+DESCRIPTORS = file_descriptor_set(PACKAGE, "arches/v1/log.proto", PROTO_MESSAGES.values())
+
+RUN_SCHEMA = {
+    "$schema": "http://json-schema.org/draft-07/schema#",
+    "title": "arches run",
+    "type": "object",
+    "required": ["format", "format_version", "program_version", "scene", "protocol", "seed", "units"],
+    "properties": {
+        "format": {"const": FORMAT},
+        "format_version": {"type": "integer"},
+        "program_version": {"type": "string"},
+        "scene": {"type": "object"},
+        "protocol": {"type": "object"},
+        "seed": {"type": "integer"},
+        "bed": {"type": "integer"},
+        "units": {"type": "object"},
+    },
+}
+TAP_SCHEMA = {
+    "$schema": "http://json-schema.org/draft-07/schema#",
+    "title": "arches tap",
+    "type": "object",
+    "required": ["event", "tap", "phase", "gamma", "amplitude", "step", "time"],
+    "properties": {
+        "event": {"enum": ["started", "settled", "unsettled"]},
+        "tap": {"type": "integer"},
+        "phase": {"type": "string"},
+        "gamma": {"type": "number"},
+        "amplitude": {"type": "number"},
+        "step": {"type": "integer"},
+        "time": {"type": "number"},
+        "settle_steps": {"type": "integer"},
+        "digest": {"type": "string"},
+        "n_contacts": {"type": "integer"},
+        "n_supported": {"type": "integer"},
+        "n_undefined_slots": {"type": "integer"},
+    },
+}
+JSON_SCHEMAS = {RUN: ("arches.Run", RUN_SCHEMA), TAPS: ("arches.Tap", TAP_SCHEMA)}
+
+UNITS = {"length": "d (disk diameter)", "mass": "m (disk mass)", "time": "sqrt(d/g)",
+         "log_time": "ns of simulation time, one time unit counted as one second"}
+
+
+def program_version() -> str:
+    try:
+        return metadata.version("arches")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def log_time(t: float) -> int:
+    """Nanoseconds of simulation time (the time unit counts as one second)."""
+    return int(round(t * 1e9))
+
+
+def encode_json(value: dict) -> bytes:
+    return json.dumps(value, sort_keys=True, separators=(",", ":")).encode()
