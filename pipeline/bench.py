@@ -1,8 +1,10 @@
-"""Simulator throughput on the reference scene, single thread (`arches bench`, `make bench`).
+"""Benchmarks on the reference scene, single thread (`arches bench`, `make bench`).
 
-Figures: steps/s and particle-steps/s in the falling phase and in the dense settled bed, the
-time to settle a deposit from the random start, the cost of recording contact events, and the
-same for several Verlet skins (a skin near zero is a cell list rebuilt every step).
+Simulator: steps/s and particle-steps/s in the falling phase and in the dense settled bed, the
+time to settle a deposit from the random start, the cost of support tracking and of contact
+events, and all of it for several Verlet skins (a skin near zero is a cell list every step).
+Logs: the cost of recording every topic against the same run unlogged, events and bytes per
+tap, and replay speed against simulation speed.
 """
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ import numba
 import numpy as np
 
 from pipeline.deposit import deposit
-from sim import Scene, Simulation
+from sim import Scene, Simulation, SineTap
 
 DEFAULT_SKINS = (1e-6, 0.1, 0.2, 0.3, 0.5)  # a skin near zero: a cell list every step
 
@@ -40,23 +42,29 @@ def _rate(sim: Simulation, steps: int, repeats: int = 3) -> float:
     return best
 
 
-def _settled_copy(scene: Scene, bed: Simulation, events: bool = False) -> Simulation:
-    sim = Simulation(scene, bed.positions, bed.velocities, bed.spins, bed.angles, events=events)
-    sim.run(5000)  # springs start from zero: let the bed take its load again
-    if events:
-        sim.take_events()
+def _settled_copy(scene: Scene, bed: Simulation, events: bool = False, supports: bool = True) -> Simulation:
+    sim = Simulation.from_checkpoint(scene, bed.checkpoint(), events=events, supports=supports)
+    sim.run(2000)
+    sim.take_events()
     return sim
 
 
-def run_benchmarks(quick: bool = False, skins=None) -> int:
-    skins = tuple(skins) if skins else DEFAULT_SKINS
+def run_benchmarks(quick: bool = False, skins=None, only: str | None = None) -> int:
     scene = Scene()
-    steps = 5000 if quick else 20000
-    n = scene.n_particles
-    print(f"arches bench: reference scene ({n} disks, box {scene.box_width} d, dt = {scene.dt:g})")
+    print(f"arches bench: reference scene ({scene.n_particles} disks, box {scene.box_width} d, dt = {scene.dt:g})")
     print(f"machine: {machine()}")
     Simulation.random(scene).run(10)  # compile (or load from cache) before timing anything
+    if only in (None, "sim"):
+        bench_simulator(scene, quick, tuple(skins) if skins else DEFAULT_SKINS)
+    if only in (None, "log"):
+        print()
+        bench_logging(scene, quick)
+    return 0
 
+
+def bench_simulator(scene: Scene, quick: bool, skins) -> None:
+    steps = 5000 if quick else 20000
+    n = scene.n_particles
     bed = Simulation.random(scene)
     report = deposit(bed)
     print(f"deposit from the random start: {report.sim_time:.1f} sqrt(d/g) simulated, "
@@ -74,14 +82,58 @@ def run_benchmarks(quick: bool = False, skins=None) -> int:
         print(f"| {label} | {falling:,.0f} | {falling * n:,.3g} | {dense:,.0f} | {dense * n:,.3g} |", flush=True)
 
     print()
-    off = _settled_copy(scene, bed, events=False)
-    on = _settled_copy(scene, bed, events=True)
-    rate_off, rate_on = [], []
-    for _ in range(3):  # interleave so that drifts of the machine hit both alike
-        rate_off.append(_rate(off, steps, 1))
-        rate_on.append(_rate(on, steps, 1))
-        on.take_events()
-    best_off, best_on = max(rate_off), max(rate_on)
-    print(f"dense bed, skin {scene.skin} d: events off {best_off:,.0f} steps/s, events on {best_on:,.0f} "
-          f"steps/s (on/off = {best_on / best_off:.3f})")
-    return 0
+    variants = {"no supports, no events": (False, False), "supports": (True, False),
+                "supports and events": (True, True)}
+    sims = {name: _settled_copy(scene, bed, events=ev, supports=sup) for name, (sup, ev) in variants.items()}
+    rates = {name: 0.0 for name in sims}
+    for _ in range(3):  # interleaved, best of three: drifts of the machine hit every variant alike
+        for name, s in sims.items():
+            rates[name] = max(rates[name], _rate(s, steps, 1))
+            s.take_events()
+    base = rates["no supports, no events"]
+    print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps:")
+    for name, rate in rates.items():
+        print(f"  {name:24s} {rate:9,.0f} steps/s  ({rate / base:.3f} of the plain run)")
+
+
+def bench_logging(scene: Scene, quick: bool) -> None:
+    """Deposit plus taps at Gamma = 1, logged (every topic) and not, same seed; then replay."""
+    import tempfile
+    from pathlib import Path
+
+    from pipeline.record import TapPlan, record_bed
+    from pipeline.replay import replay_log
+
+    taps = 1 if quick else 3
+    plan = TapPlan(gammas=(1.0,) * taps)
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "bed.mcap"
+        plain_s, logged_s = [], []
+        for _ in range(1 if quick else 2):  # interleaved
+            t0 = time.perf_counter()
+            s = Simulation.random(scene)
+            for gamma in (0.0,) + plan.gammas:
+                if gamma:
+                    s.set_box_motion(SineTap.from_gamma(gamma, t_start=s.time))
+                s.run_until_settled(plan.max_tap_steps)
+                s.set_box_motion(None)
+            plain_s.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            saved = record_bed(scene, plan, log)
+            logged_s.append(time.perf_counter() - t0)
+        plain, logged = min(plain_s), min(logged_s)
+        t0 = time.perf_counter()
+        result = replay_log(log)
+        replay = time.perf_counter() - t0
+        size = log.stat().st_size
+    assert result.ok, "replay of the benchmark log failed its digests"
+    steps = sum(t.settle_steps for t in saved)
+    tap_bytes = [saved[0].log_offset] + [b.log_offset - a.log_offset for a, b in zip(saved, saved[1:])]
+    print(f"logging: deposit + {taps} taps at Gamma 1 ({steps:,} steps), best of {len(plain_s)}:")
+    print(f"  unlogged {plain:.2f} s, logged (every topic) {logged:.2f} s: overhead {100 * (logged / plain - 1):+.1f}%")
+    print(f"  events {result.events:,} ({result.events / len(saved):,.0f} per saved configuration), "
+          f"log {size / 1024:,.0f} KiB")
+    print(f"  bytes per tap: deposit {tap_bytes[0] / 1024:,.0f} KiB, taps "
+          + ", ".join(f"{b / 1024:,.0f} KiB" for b in tap_bytes[1:]))
+    print(f"  replay {replay:.3f} s: {result.events / replay:,.0f} events/s, "
+          f"{logged / replay:,.0f} times faster than recording")

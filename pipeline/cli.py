@@ -37,8 +37,8 @@ def cmd_demo(args) -> int:
 
     def progress(s):
         if not args.quiet and s.step % 20000 == 0:
-            print(f"  t = {s.time:6.2f}  kinetic energy per disk {s.kinetic_energy() / scene.n_particles:.3g}",
-                  flush=True)
+            print(f"  t = {s.time:6.2f}  kinetic energy per disk {s.kinetic_energy() / scene.n_particles:.3g}, "
+                  f"supports unchanged for {s.unchanged_steps} steps", flush=True)
 
     report = deposit(sim, progress=progress)
     for line in report.lines():
@@ -66,7 +66,7 @@ def cmd_record(args) -> int:
     manifest = {"scene": scene.to_dict(), "protocol": plan.describe(),
                 "beds": [{"bed": 0, "seed": scene.seed, "log": log.name, "status": "running"}]}
     recording.write_manifest(out, manifest)
-    say = (lambda *a: None) if args.quiet else print
+    say = (lambda *a, **k: None) if args.quiet else print
     say(f"arches record: {scene.n_particles} disks, seed {scene.seed}, deposit + {args.taps} taps -> {log}")
 
     def on_tap(t):
@@ -124,7 +124,7 @@ def cmd_replay(args) -> int:
 def cmd_bench(args) -> int:
     from pipeline.bench import run_benchmarks
 
-    return run_benchmarks(quick=args.quick, skins=args.skins)
+    return run_benchmarks(quick=args.quick, skins=args.skins, only=args.only)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -152,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
     bench.add_argument("--quick", action="store_true", help="short runs (for a smoke check)")
     bench.add_argument("--skins", type=float, nargs="*", help="Verlet skins to compare (in d)")
+    bench.add_argument("--only", choices=["sim", "log"], help="run one group of benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -1,17 +1,12 @@
-"""The initial deposit of a bed, run until it is at rest (paper Sec. IV).
-
-Until the support-based settle criterion exists, "at rest" means the kinetic energy per disk
-fell below REST_KE, checked every CHECK_EVERY steps, or MAX_TIME passed.
-"""
+"""The initial deposit of a bed, run until it settles by the paper's criterion (Sec. IV):
+supports unchanged for 10^4 steps with the bed at rest (sim.Simulation.run_until_settled)."""
 import time
 from dataclasses import dataclass
 
 from sim import Scene, Simulation
 from tracker.measures import coordination, packing_fraction
 
-REST_KE = 1e-6  # per disk, in m g d: a disk of the bed moving at about 1e-3 sqrt(g d)
-CHECK_EVERY = 1000
-MAX_TIME = 60.0  # in sqrt(d/g); a 100 d drop lands within 15 and settles within about 25
+MAX_TIME = 300.0  # in sqrt(d/g); a 100 d drop lands within 15 and settles within about 30
 
 
 @dataclass(frozen=True)
@@ -34,7 +29,8 @@ class DepositReport:
     def lines(self) -> list[str]:
         return [
             f"simulated time   {self.sim_time:.2f} sqrt(d/g) in {self.steps} steps"
-            + ("" if self.at_rest else " (not at rest: stopped at the time limit)"),
+            + (" (settled: supports unchanged for 10^4 steps)" if self.at_rest
+               else " (NOT settled: stopped at the time limit)"),
             f"speed            {self.steps_per_second:,.0f} steps/s ({self.wall_seconds:.1f} s wall)",
             f"kinetic energy   {self.kinetic_energy_per_disk:.3g} m g d per disk",
             f"bed height       {self.bed_height:.2f} d (top of the highest disk)",
@@ -44,18 +40,11 @@ class DepositReport:
 
 
 def deposit(sim: Simulation, max_time: float = MAX_TIME, progress=None) -> DepositReport:
-    """Run sim until its kinetic energy per disk is below REST_KE (or max_time passes)."""
+    """Run sim until it settles (or max_time passes)."""
     scene: Scene = sim.scene
     n = scene.n_particles
     start_step, t0 = sim.step, time.perf_counter()
-    max_steps = int(round(max_time / scene.dt))
-
-    def at_rest(s: Simulation) -> bool:
-        if progress is not None:
-            progress(s)
-        return s.kinetic_energy() / n < REST_KE
-
-    rested = sim.run_until(at_rest, max_steps=max_steps, check_every=CHECK_EVERY)
+    result = sim.run_until_settled(int(round(max_time / scene.dt)), progress=progress, progress_every=20_000)
     wall = time.perf_counter() - t0
     pos = sim.positions
     contacts = sim.contacts()
@@ -63,7 +52,7 @@ def deposit(sim: Simulation, max_time: float = MAX_TIME, progress=None) -> Depos
         steps=sim.step - start_step,
         sim_time=sim.time,
         wall_seconds=wall,
-        at_rest=rested,
+        at_rest=result.settled,
         kinetic_energy_per_disk=sim.kinetic_energy() / n,
         bed_height=float(pos[:, 1].max() + scene.radius),
         phi=packing_fraction(pos, scene.box_width, scene.diameter),

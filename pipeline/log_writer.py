@@ -68,9 +68,13 @@ class LogWriter:
     def checkpoint(self, tap: int, step: int, t: float, state: dict) -> None:
         self._add(S.CHECKPOINT, t, S.CHECKPOINT_MSG.encode({"tap": tap, "step": step, **state}))
 
-    def end_tap(self) -> None:
-        """Close the chunk and push it to the file: everything so far survives a kill."""
+    def end_tap(self) -> int:
+        """Close the chunk and push it to the file: everything so far survives a kill.
+
+        Returns the file size at that point: a cut at or after it keeps this tap.
+        """
         self._mcap.flush()
+        return self._file.tell()
 
     def close(self) -> None:
         if self._file.closed:

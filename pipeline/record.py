@@ -60,6 +60,7 @@ class SavedTap:
     n_contacts: int
     n_supported: int
     n_undefined_slots: int
+    log_offset: int = 0  # bytes of the log once this tap was saved
     wall_seconds: float = field(default=0.0)
 
 
@@ -136,5 +137,5 @@ def _save(writer, sim, tap, phase, gamma, amplitude, settled, steps) -> SavedTap
                n_contacts=n_contacts, n_supported=entry.n_supported, n_undefined_slots=entry.n_undefined_slots)
     _frame(writer, sim, tap)
     writer.checkpoint(tap, sim.step, sim.time, sim.checkpoint())
-    writer.end_tap()
+    entry.log_offset = writer.end_tap()
     return entry

@@ -7,14 +7,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from sim.jit import helper
 
 REST = 0.0
 SINE = 1.0
 KIND, AMPLITUDE, OMEGA, START = range(4)
 
 
-@njit(cache=True)
+@helper
 def box_height(motion, t):
     """Height and vertical velocity of the box at time t (the paper's tap, Sec. IV)."""
     if motion[KIND] == SINE:
@@ -25,7 +25,7 @@ def box_height(motion, t):
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@helper
 def box_is_moving(motion, t):
     """True while a tap is under way (the settle count waits for the box to stop)."""
     if motion[KIND] == SINE:

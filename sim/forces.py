@@ -11,12 +11,12 @@ lets a sliding contact stick again as soon as the drive reverses).
 """
 import math
 
-from numba import njit
+from sim.jit import helper
 
 from sim.params import DT, GAMMA_N, GAMMA_S, K_N, K_S, MU
 
 
-@njit(cache=True)
+@helper
 def contact_force(overlap, v_n, v_t, zeta_old, p, advance):
     """Normal and tangential force of one contact, Eqs. (2)-(5), and the updated spring zeta.
 

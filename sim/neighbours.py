@@ -7,10 +7,10 @@ new sorted rows, so every pair that stays in the list keeps its tangential sprin
 touching flag. The skin is chosen by measurement (benchmarks/bench_sim.py, README).
 """
 import numpy as np
-from numba import njit
+from sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def build_pairs(pos, cutoff, width, old_start, old_j, old_zeta, old_touch,
                 new_start, new_j, new_zeta, new_touch):
     """Fill new_* with the pairs closer than cutoff; return their count, or -1 if new_j is full."""

@@ -1,6 +1,6 @@
 """Initial bed: disks at random without overlap, Gaussian velocities, all from one seed (Sec. IV)."""
 import numpy as np
-from numba import njit
+from sim.jit import kernel
 
 from sim.errors import ConfigError
 
@@ -9,7 +9,7 @@ from sim.errors import ConfigError
 MAX_CANDIDATES_PER_DISK = 2000
 
 
-@njit(cache=True)
+@kernel
 def _accept(candidates, placed, n_placed, grid, cell_w, cell_h, diameter):
     """Add candidates that overlap no placed disk; grid cells are at least d wide and tall."""
     d2 = diameter * diameter

@@ -10,7 +10,7 @@ steps where a contact changes, so a run without events pays one untaken branch t
 import math
 
 import numpy as np
-from numba import njit
+from sim.jit import helper, kernel
 
 from sim.box import box_height, box_is_moving
 from sim.forces import contact_force
@@ -30,7 +30,7 @@ WALLS = 3  # base, left wall, right wall: columns of wall_zeta / wall_touch
 WALL_CODE = (BASE, LEFT_WALL, RIGHT_WALL)
 
 
-@njit(cache=True)
+@helper
 def _emit(events, n_ev, step, kind, i, j):
     events[n_ev, 0] = step
     events[n_ev, 1] = kind
@@ -39,7 +39,7 @@ def _emit(events, n_ev, step, kind, i, j):
     return n_ev + 1
 
 
-@njit(cache=True)
+@helper
 def _wall_geometry(w, x, y, box_y, width, radius):
     """Overlap and unit normal (pointing at the disk) of wall w: 0 base, 1 left, 2 right."""
     if w == 0:
@@ -49,7 +49,7 @@ def _wall_geometry(w, x, y, box_y, width, radius):
     return radius - (width - x), -1.0, 0.0
 
 
-@njit(cache=True)
+@helper
 def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                    nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v,
                    advance, record, step, events, n_ev, error):
@@ -151,7 +151,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
     return DONE, n_ev
 
 
-@njit(cache=True)
+@kernel
 def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
               nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
               ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
@@ -254,7 +254,7 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
     return DONE, n_steps, n_ev, n_sup
 
 
-@njit(cache=True)
+@kernel
 def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_zeta, p, box_y, box_v):
     """Every current contact as rows (i, j, overlap, zeta, F_n, F_t); j < 0 names a wall.
 

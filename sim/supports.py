@@ -30,14 +30,14 @@ Where the paper leaves a choice open, these deterministic rules apply:
 """
 import math
 
-from numba import njit
+from sim.jit import helper, kernel
 
 from tracker.events import SIDE_LEFT, SIDE_RIGHT, UNDEFINED, WALL
 
 MAX_PASSES = 8  # the protocol reaches its fixed point in at most 4 passes (0 -> 1 -> 2 supports)
 
 
-@njit(cache=True)
+@helper
 def _touching(pos, i, j, side, box_y, radius, width):
     """Overlap > 0 between disk i and partner j (a disk, or WALL on `side`: -1 left, +1 right)."""
     if j >= 0:
@@ -50,12 +50,12 @@ def _touching(pos, i, j, side, box_y, radius, width):
     return radius - (width - pos[i, 0]) > 0.0
 
 
-@njit(cache=True)
+@helper
 def _on_base(pos, i, box_y, radius):
     return radius - (pos[i, 1] - box_y) > 0.0
 
 
-@njit(cache=True)
+@helper
 def _side(pos, i, j):
     """+1 if disk j is right of disk i, -1 if left, 0 if exactly above or below."""
     if pos[j, 0] > pos[i, 0]:
@@ -65,7 +65,7 @@ def _side(pos, i, j):
     return 0
 
 
-@njit(cache=True)
+@helper
 def _contact_point(pos, i, j, side, width):
     """Contact point of i with disk j (middle of the overlap) or with the wall on `side`."""
     if j >= 0:
@@ -75,7 +75,7 @@ def _contact_point(pos, i, j, side, width):
     return width, pos[i, 1]
 
 
-@njit(cache=True)
+@helper
 def _above_chord(pos, i, left, right, width):
     """True when the centre of i lies strictly above the chord of its two contact points."""
     xl, yl = _contact_point(pos, i, left, -1, width)
@@ -84,13 +84,13 @@ def _above_chord(pos, i, left, right, width):
     return (pos[i, 1] - yl) * (xr - xl) > (yr - yl) * (pos[i, 0] - xl)
 
 
-@njit(cache=True)
+@helper
 def _lower(pos, a, b):
     """Of two disks, the one with the smaller y (a on a tie)."""
     return b if pos[b, 1] < pos[a, 1] else a
 
 
-@njit(cache=True)
+@helper
 def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     """(c1): the contact on `side` of i that, with `first` on the other side, holds i up.
 
@@ -116,7 +116,7 @@ def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     return best
 
 
-@njit(cache=True)
+@helper
 def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, radius, width):
     """One application of the paper's cases (a)-(e) to disk i; returns the new (left, right)."""
     if left == WALL and right == WALL:  # (a) resting on the base
@@ -202,7 +202,7 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
     return (best, UNDEFINED) if _side(pos, i, best) == -1 else (UNDEFINED, best)
 
 
-@njit(cache=True)
+@helper
 def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v, radius, width,
                     step, record, events, n_ev):
     """Apply the protocol to every disk until nothing changes; write one event per changed side.
@@ -268,7 +268,7 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
     return n_ev, changed, stuck
 
 
-@njit(cache=True)
+@kernel
 def full_rows(n, nbr_start, nbr_j, full_start, full_j):
     """Both directions of the half pair list: full_j[full_start[i]:full_start[i+1]] are i's partners."""
     m = nbr_start[n]

@@ -41,3 +41,13 @@ def brute_force_contacts(positions, scene, box_y=0.0):
         if scene.box_width - x < scene.radius:
             out.add((i, -3))
     return out
+
+
+@pytest.fixture(scope="session")
+def reference_log(tmp_path_factory):
+    """A real 512-disk deposit and two taps (Gamma 1 and 3) of the paper's scene, logged."""
+    from pipeline.record import TapPlan, record_bed
+
+    path = tmp_path_factory.mktemp("reference") / "bed-000.mcap"
+    saved = record_bed(sim.Scene(seed=4), TapPlan(gammas=(1.0, 3.0)), path)
+    return path, saved

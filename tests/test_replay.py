@@ -1,0 +1,174 @@
+"""Logs replay to the simulator's own digests, survive truncation, and refuse what they are not."""
+import io
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sim
+from pipeline import log_schema as S
+from pipeline.log_reader import LogError, LogReader
+from pipeline.log_writer import LogWriter
+from pipeline.record import TapPlan, record_bed
+from pipeline.replay import replay_log
+
+DATA = Path(__file__).parent / "data"
+SMALL = sim.Scene(n_particles=64, box_width=8.0, fill_height=20.0, seed=1)
+
+
+def test_replay_reproduces_every_digest(reference_log):
+    path, saved = reference_log
+    result = replay_log(path)
+    assert [t.tap for t in result.taps] == [s.tap for s in saved] == [0, 1, 2]
+    assert result.ok and not result.truncated and result.events > 10_000
+    assert [t.state.digest() for t in result.taps] == [s.digest for s in saved]
+
+
+def test_truncated_logs_replay_their_complete_taps_or_fail_in_one_line(reference_log):
+    path, saved = reference_log
+    full = replay_log(path)
+    data = path.read_bytes()
+    rng = np.random.default_rng(12)
+    cuts = sorted(rng.integers(0, len(data), 100).tolist())
+    outcomes = {"replayed": 0, "refused": 0}
+    for k, cut in enumerate(cuts):
+        part = path.parent / f"cut-{k}.mcap"
+        part.write_bytes(data[:cut])
+        try:
+            result = replay_log(part)
+        except LogError as exc:
+            # Only a cut inside the file's first chunk (which holds /run) may be refused.
+            assert "\n" not in str(exc) and cut < saved[0].log_offset
+            outcomes["refused"] += 1
+            continue
+        finally:
+            part.unlink()
+        complete = sum(s.log_offset <= cut for s in saved)
+        assert len(result.taps) >= complete
+        assert result.truncated or cut == len(data)
+        for got, want in zip(result.taps, full.taps):
+            assert got.digest_ok and got.state.digest() == want.state.digest()
+        outcomes["replayed"] += 1
+    assert outcomes["replayed"] > 50
+
+
+def test_committed_small_log_still_replays():
+    result = replay_log(DATA / "small-64" / "bed-000.mcap")
+    assert result.run["format_version"] == 1 and result.run["scene"]["n_particles"] == 64
+    assert len(result.taps) == 4 and result.ok and not result.truncated
+    assert DATA.joinpath("small-64", "bed-000.mcap").stat().st_size < 1_000_000
+
+
+def test_newer_format_is_refused_clearly(tmp_path, monkeypatch):
+    monkeypatch.setattr(S, "FORMAT_VERSION", 99)
+    with LogWriter(tmp_path / "new.mcap", {"scene": {}, "protocol": {}, "seed": 0}):
+        pass
+    monkeypatch.undo()
+    with pytest.raises(LogError, match="format version 99 is newer than this arches reads"):
+        LogReader(tmp_path / "new.mcap")
+
+
+def test_foreign_files_are_refused_clearly(tmp_path):
+    (tmp_path / "noise.mcap").write_bytes(np.random.default_rng(1).bytes(5000))
+    with pytest.raises(LogError, match="not an MCAP file"):
+        LogReader(tmp_path / "noise.mcap")
+    from mcap.writer import Writer
+
+    with open(tmp_path / "other.mcap", "wb") as f:
+        w = Writer(f)
+        w.start()
+        channel = w.register_channel("/camera", "json", w.register_schema("x", "jsonschema", b"{}"))
+        w.add_message(channel, 0, b"{}", 0)
+        w.finish()
+    with pytest.raises(LogError, match="not an arches log"):
+        LogReader(tmp_path / "other.mcap")
+    with pytest.raises(LogError, match="no such log file"):
+        LogReader(tmp_path / "missing.mcap")
+
+
+def test_unsettled_tap_is_flagged_and_the_run_goes_on(tmp_path):
+    plan = TapPlan(gammas=(1.0,), max_tap_steps=5_000)  # far too few steps to settle a deposit
+    saved = record_bed(SMALL, plan, tmp_path / "bed.mcap")
+    assert [s.settled for s in saved] == [False, False]
+    result = replay_log(tmp_path / "bed.mcap")
+    assert [t.settled for t in result.taps] == [False, False] and result.ok
+
+
+def test_checkpoint_in_the_log_continues_the_bed_bit_for_bit(tmp_path):
+    saved = record_bed(SMALL, TapPlan(), tmp_path / "bed.mcap")
+    reader = LogReader(tmp_path / "bed.mcap")
+    (checkpoint,) = [v for topic, _, v in reader.messages() if topic == S.CHECKPOINT]
+    state = {name: checkpoint[name] for name, _ in S.CHECKPOINT_ARRAYS}
+    resumed = sim.Simulation.from_checkpoint(SMALL, state)
+    direct = sim.Simulation.random(SMALL)
+    direct.run_until_settled(3_000_000)
+    assert direct.step == saved[0].step == resumed.step
+    for s in (resumed, direct):
+        s.set_box_motion(sim.SineTap.from_gamma(2.0, t_start=s.time))
+        s.run(30_000)
+    for name in ("positions", "velocities", "spins", "angles", "n_left", "n_right"):
+        assert np.array_equal(getattr(resumed, name), getattr(direct, name)), name
+
+
+def _rerun():
+    exe = Path(sys.executable).parent / "rerun"
+    return str(exe) if exe.exists() else shutil.which("rerun")
+
+
+@pytest.mark.skipif(_rerun() is None, reason="rerun-sdk is not installed")
+def test_rerun_mcap_info_lists_every_topic():
+    out = subprocess.run([_rerun(), "mcap", "info", str(DATA / "small-64" / "bed-000.mcap")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    for topic in S.TOPICS:
+        assert topic in out.stdout
+
+
+def test_bulk_messages_are_standard_protobuf():
+    """Decode our bytes with the protobuf runtime, from the schema stored in the log."""
+    pytest.importorskip("google.protobuf")
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    pool = descriptor_pool.DescriptorPool()
+    for f in descriptor_pb2.FileDescriptorSet.FromString(S.DESCRIPTORS).file:
+        pool.Add(f)
+    rng = np.random.default_rng(3)
+    values = {"step": rng.integers(0, 1 << 40, 50), "kind": rng.integers(0, 2, 50),
+              "i": rng.integers(0, 512, 50), "j": rng.integers(-3, 512, 50)}
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("arches.v1.ContactEvents"))
+    msg = cls.FromString(S.CONTACT_EVENTS.encode(values))
+    for name, v in values.items():
+        assert list(getattr(msg, name)) == v.tolist()
+    frame_cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("arches.v1.Frame"))
+    frame = frame_cls(tap=3, step=99, time=0.5, box_y=0.0, x=[1.5, 2.5], y=[0.5, 1.0], angle=[0, 0],
+                      vx=[0, 0], vy=[0, 0], omega=[0, 1e-3])
+    back = S.FRAME.decode(frame.SerializeToString())
+    assert back["tap"] == 3 and back["step"] == 99 and back["x"].tolist() == [1.5, 2.5]
+    assert back["omega"].tolist() == [0, 1e-3]
+
+
+def _arches(*args):
+    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_cli_record_and_replay(tmp_path):
+    config = tmp_path / "small.toml"
+    config.write_text("n_particles = 40\nbox_width = 6.0\nfill_height = 15.0\n")
+    out = tmp_path / "rec"
+    made = _arches("record", "--config", str(config), "--taps", "1", "--gamma", "2", "--out", str(out), "--quiet")
+    assert made.returncode == 0, made.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["beds"][0]["status"] == "complete" and manifest["beds"][0]["taps"] == 2
+    again = _arches("record", "--config", str(config), "--out", str(out), "--quiet")
+    assert again.returncode == 2 and "use --force" in again.stderr and again.stderr.count("\n") == 1
+    replayed = _arches("replay", str(out))
+    assert replayed.returncode == 0, replayed.stderr
+    assert "every digest matches" in replayed.stdout and replayed.stdout.count("digest ok") == 2
+    (tmp_path / "junk.mcap").write_bytes(b"hello")
+    bad = _arches("replay", str(tmp_path / "junk.mcap"))
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "not an MCAP file" in bad.stderr

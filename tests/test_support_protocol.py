@@ -1,0 +1,217 @@
+"""Every case of the paper's support protocol (Sec. III) on hand-built geometry, no physics.
+
+Disk i sits at (5, 5) with radius 0.5; a partner touches it when the centres are closer than
+1. L = (4.3, 4.4) and R = (5.7, 4.4) touch i from below left and below right, and their
+contact points (4.65, 4.7) and (5.35, 4.7) make a chord below i's centre.
+"""
+import numpy as np
+import pytest
+
+from sim.supports import full_rows, protocol_pass, update_supports
+from tracker.events import SIDE_LEFT, SIDE_RIGHT, UNDEFINED as U, WALL as W
+
+WIDTH = 10.0
+I = (5.0, 5.0)
+L = (4.3, 4.4)
+R = (5.7, 4.4)
+FAR = (9.0, 9.0)
+
+
+def _rows(n):
+    """Every disk a partner of every other: the protocol checks contact itself."""
+    full_start = np.arange(n + 1, dtype=np.int64) * (n - 1)
+    full_j = np.array([j for i in range(n) for j in range(n) if j != i], dtype=np.int64)
+    return full_start, full_j
+
+
+def apply(points, left, right, vy=-0.1, box_y=0.0, width=WIDTH):
+    """One protocol pass for disk 0 of `points`, given its supports (left, right)."""
+    pos = np.array(points, dtype=np.float64)
+    vel = np.zeros_like(pos)
+    vel[0, 1] = vy
+    full_start, full_j = _rows(len(pos))
+    return protocol_pass(pos, vel, 0, left, right, full_start, full_j, box_y, 0.0, 0.5, width)
+
+
+# (a) on the base
+def test_a_still_on_base():
+    assert apply([(5.0, 0.49)], W, W) == (W, W)
+
+
+def test_a_left_the_base():
+    assert apply([(5.0, 0.6)], W, W) == (U, U)
+
+
+# (b) two supporting disks
+def test_b1_supports_kept():
+    assert apply([I, L, R], 1, 2) == (1, 2)
+
+
+def test_b2_both_lost():
+    assert apply([I, FAR, (1.0, 1.0)], 1, 2) == (U, U)
+
+
+def test_b3_one_lost_other_kept_if_on_its_side_and_below():
+    assert apply([I, L, FAR], 1, 2) == (1, U)
+    assert apply([I, FAR, R], 1, 2) == (U, 2)
+
+
+def test_b3_remaining_dropped_when_above():
+    above_right = (5.7, 5.2)  # still touching, on the right, but above i
+    assert apply([I, FAR, above_right], 1, 2) == (U, U)
+
+
+def test_b4_right_support_moved_left_keeps_the_lower_as_left():
+    moved = (4.8, 4.05)  # touching, now left of i and lower than L
+    assert apply([I, L, moved], 1, 2) == (2, U)
+    assert apply([I, (4.5, 4.3), (4.7, 4.5)], 1, 2) == (1, U)  # here L is the lower one: it stays
+
+
+def test_b4_left_support_moved_right():
+    moved = (5.3, 4.1)
+    assert apply([I, moved, R], 1, 2) == (U, 1)  # moved (y 4.1) is lower than R (4.4)
+
+
+def test_b5_chord_above_centre_drops_the_higher():
+    assert apply([I, (4.1, 5.35), (5.95, 5.2)], 1, 2) == (U, 2)
+    assert apply([I, (4.05, 5.2), (5.9, 5.35)], 1, 2) == (1, U)
+    assert apply([I, (4.1, 5.3), (5.9, 5.3)], 1, 2) == (U, 2)  # equal heights: the left goes
+
+
+# (c) one supporting disk
+def test_c1_completed_by_a_contact_on_the_other_side():
+    assert apply([I, FAR, R, L], U, 2) == (3, 2)
+    assert apply([I, L, FAR], 1, U) == (1, U)  # nothing on the right: stays partial
+    assert apply([I, L, R], 1, U) == (1, 2)
+
+
+def test_c1_takes_the_lowest_contact_point():
+    low, high = (4.25, 4.6), (4.1, 5.0)  # both touch on the left, both pass the chord test
+    assert apply([I, R, high, low], U, 1) == (3, 1)
+    assert apply([I, R, low, high], U, 1) == (2, 1)
+
+
+def test_c1_rejects_a_candidate_that_fails_the_chord():
+    # contact points (4.525, 5.15) and (5.425, 4.95): at x = 5 the chord is at 5.04 > 5
+    high_left, right_high = (4.05, 5.3), (5.85, 4.9)
+    assert apply([I, right_high, high_left], U, 1) == (U, 1)
+
+
+def test_c1_side_wall_completes_a_pair():
+    i, right = (0.45, 5.0), (1.2, 4.4)  # i touches the left wall; chord (0, 5) -> (0.825, 4.7)
+    assert apply([i, right], U, 1) == (W, 1)
+
+
+def test_c2_support_moved_to_the_other_side():
+    assert apply([I, (4.6, 4.2)], U, 1) == (1, U)
+    assert apply([I, (5.4, 4.2)], 1, U) == (U, 1)
+
+
+def test_c2_support_exactly_below_is_dropped():
+    assert apply([I, (5.0, 4.1)], U, 1) == (U, U)
+
+
+def test_c3_support_lost():
+    assert apply([I, FAR], U, 1) == (U, U)
+
+
+def test_c0_base_contact_completes_a_partial_disk():
+    assert apply([(5.0, 0.49), (5.7, 0.0 + 0.1)], U, 1) == (W, W)
+
+
+# (d) a side wall and a disk
+def test_d1_wall_and_disk_kept():
+    i, left = (WIDTH - 0.45, 5.0), (WIDTH - 1.2, 4.4)
+    assert apply([i, left], 1, W) == (1, W)
+
+
+def test_d2_both_lost():
+    assert apply([(WIDTH - 2.0, 5.0), FAR], 1, W) == (U, U)
+
+
+def test_d3_wall_lost_disk_kept_or_dropped():
+    i = (WIDTH - 0.6, 5.0)  # off the wall
+    assert apply([i, (WIDTH - 1.3, 4.4)], 1, W) == (1, U)
+    assert apply([i, (WIDTH - 1.3, 5.5)], 1, W) == (U, U)  # the disk left is above i
+
+
+def test_d3_disk_lost_wall_never_stays_alone():
+    assert apply([(WIDTH - 0.45, 5.0), FAR], 1, W) == (U, U)
+    assert apply([(0.45, 5.0), FAR], W, 1) == (U, U)
+
+
+def test_d4_disk_moved_to_the_wall_side_replaces_the_wall():
+    i = (WIDTH - 0.45, 5.0)
+    assert apply([i, (WIDTH - 0.3, 4.05)], 1, W) == (U, 1)
+
+
+def test_d5_chord_above_centre_drops_both():
+    i = (WIDTH - 0.45, 5.0)
+    assert apply([i, (WIDTH - 1.3, 5.4)], 1, W) == (U, U)
+
+
+# (e) in the air
+def test_e1_falling_onto_the_base():
+    assert apply([(5.0, 0.49)], U, U) == (W, W)
+
+
+def test_e_rising_disk_takes_no_support():
+    assert apply([(5.0, 0.49)], U, U, vy=0.1) == (U, U)
+    assert apply([I, L], U, U, vy=0.1) == (U, U)
+
+
+def test_e2_first_support_on_its_side():
+    assert apply([I, L], U, U) == (1, U)
+    assert apply([I, R], U, U) == (U, 1)
+    assert apply([I, (5.7, 5.2)], U, U) == (U, U)  # above i: not a support
+    assert apply([I, (5.0, 4.1)], U, U) == (U, U)  # exactly below: on neither side
+
+
+def test_e2_takes_the_lowest_contact_point():
+    assert apply([I, (4.4, 4.6), (5.6, 4.3)], U, U) == (U, 2)
+    assert apply([I, (4.4, 4.3), (5.6, 4.6)], U, U) == (1, U)
+
+
+def test_e_a_wall_is_never_a_first_support():
+    assert apply([(0.45, 5.0)], U, U) == (U, U)
+
+
+def test_fixed_point_within_one_step_with_events():
+    """A falling disk landing on L and R: (e2) then (c1) in the same step, one event per side."""
+    pos = np.array([I, L, R, (1.0, 0.49)], dtype=np.float64)
+    vel = np.zeros_like(pos)
+    vel[0, 1] = -0.1
+    n_left = np.array([U, U, U, W], dtype=np.int64)
+    n_right = n_left.copy()
+    nbr_start = np.array([0, 2, 2, 2, 2], dtype=np.int64)  # half list: (0,1), (0,2)
+    nbr_j = np.array([1, 2], dtype=np.int64)
+    full_start = np.zeros(5, np.int64)
+    full_j = np.zeros(4, np.int64)
+    full_rows(4, nbr_start, nbr_j, full_start, full_j)
+    events = np.zeros((16, 5), np.int64)
+    n_ev, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5,
+                                           WIDTH, 7, True, events, 0)
+    assert (n_left[0], n_right[0]) == (1, 2)
+    assert changed == 1 and stuck == 0 and n_ev == 2
+    assert events[:2].tolist() == [[7, 0, SIDE_LEFT, U, 1], [7, 0, SIDE_RIGHT, U, 2]]
+    # A second application changes nothing: the fixed point was reached inside the step.
+    assert update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, WIDTH, 8,
+                           True, events, 0) == (0, 0, 0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_protocol_is_deterministic_and_iteration_settles(seed):
+    rng = np.random.default_rng(seed)
+    pos = np.column_stack([rng.uniform(0.5, 3.5, 30), rng.uniform(0.3, 3.0, 30)])
+    vel = rng.normal(0, 0.1, (30, 2))
+    full_start, full_j = _rows(30)
+    out = []
+    for _ in range(2):
+        n_left = np.full(30, U, np.int64)
+        n_right = n_left.copy()
+        events = np.zeros((200, 5), np.int64)
+        _, _, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, 4.0, 1,
+                                      True, events, 0)
+        assert stuck == 0
+        out.append((n_left.copy(), n_right.copy()))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
