@@ -4,4 +4,4 @@ import sys
 from pipeline.bench import run_benchmarks
 
 if __name__ == "__main__":
-    sys.exit(run_benchmarks(quick="--quick" in sys.argv))
+    sys.exit(run_benchmarks(quick="--quick" in sys.argv, only="sim"))

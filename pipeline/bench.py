@@ -74,10 +74,16 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
     print()
     print("| skin (d) | falling steps/s | falling particle-steps/s | dense steps/s | dense particle-steps/s |")
     print("|---|---|---|---|---|")
-    for skin in skins:
-        s = scene.replace(skin=skin)
-        falling = _rate(Simulation.random(s), steps)
-        dense = _rate(_settled_copy(s, bed), steps)
+    rows = {skin: (Simulation.random(scene.replace(skin=skin)), _settled_copy(scene.replace(skin=skin), bed))
+            for skin in skins}
+    best = {skin: [0.0, 0.0] for skin in skins}
+    # Each falling bed is timed once per round, so round k of every skin covers the same part
+    # of the fall; the rounds interleave all skins so that drifts of the machine hit all alike.
+    for _ in range(3):
+        for skin, (falling, dense) in rows.items():
+            best[skin][0] = max(best[skin][0], _rate(falling, steps, 1))
+            best[skin][1] = max(best[skin][1], _rate(dense, steps, 1))
+    for skin, (falling, dense) in best.items():
         label = f"{skin:g}" + (" (cell list every step)" if skin < 1e-3 else "")
         print(f"| {label} | {falling:,.0f} | {falling * n:,.3g} | {dense:,.0f} | {dense * n:,.3g} |", flush=True)
 
@@ -97,19 +103,19 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
 
 
 def bench_logging(scene: Scene, quick: bool) -> None:
-    """Deposit plus taps at Gamma = 1, logged (every topic) and not, same seed; then replay."""
+    """A deposit and a tap at Gamma = 1, logged (every topic) and not, same seed; then replay."""
     import tempfile
     from pathlib import Path
 
     from pipeline.record import TapPlan, record_bed
     from pipeline.replay import replay_log
 
-    taps = 1 if quick else 3
-    plan = TapPlan(gammas=(1.0,) * taps)
+    plan = TapPlan(gammas=(1.0,))
+    rounds = 1 if quick else 3
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "bed.mcap"
         plain_s, logged_s = [], []
-        for _ in range(1 if quick else 2):  # interleaved
+        for _ in range(rounds):  # interleaved; the minimum is the least disturbed run
             t0 = time.perf_counter()
             s = Simulation.random(scene)
             for gamma in (0.0,) + plan.gammas:
@@ -121,19 +127,20 @@ def bench_logging(scene: Scene, quick: bool) -> None:
             t0 = time.perf_counter()
             saved = record_bed(scene, plan, log)
             logged_s.append(time.perf_counter() - t0)
-        plain, logged = min(plain_s), min(logged_s)
         t0 = time.perf_counter()
         result = replay_log(log)
         replay = time.perf_counter() - t0
         size = log.stat().st_size
     assert result.ok, "replay of the benchmark log failed its digests"
     steps = sum(t.settle_steps for t in saved)
-    tap_bytes = [saved[0].log_offset] + [b.log_offset - a.log_offset for a, b in zip(saved, saved[1:])]
-    print(f"logging: deposit + {taps} taps at Gamma 1 ({steps:,} steps), best of {len(plain_s)}:")
-    print(f"  unlogged {plain:.2f} s, logged (every topic) {logged:.2f} s: overhead {100 * (logged / plain - 1):+.1f}%")
-    print(f"  events {result.events:,} ({result.events / len(saved):,.0f} per saved configuration), "
-          f"log {size / 1024:,.0f} KiB")
-    print(f"  bytes per tap: deposit {tap_bytes[0] / 1024:,.0f} KiB, taps "
-          + ", ".join(f"{b / 1024:,.0f} KiB" for b in tap_bytes[1:]))
-    print(f"  replay {replay:.3f} s: {result.events / replay:,.0f} events/s, "
-          f"{logged / replay:,.0f} times faster than recording")
+    plain, logged = min(plain_s), min(logged_s)
+    print(f"logging: deposit + 1 tap at Gamma 1 ({steps:,} steps), {rounds} interleaved rounds:")
+    print(f"  unlogged {plain:.2f} s (runs: {', '.join(f'{t:.2f}' for t in plain_s)})")
+    print(f"  logged   {logged:.2f} s (runs: {', '.join(f'{t:.2f}' for t in logged_s)}), every topic on")
+    print(f"  overhead of logging, fastest against fastest: {100 * (logged / plain - 1):+.1f}%")
+    deposit, tap = result.taps
+    print(f"  events: deposit {deposit.events:,}, tap {tap.events:,}; log {size / 1024:,.0f} KiB: deposit "
+          f"{saved[0].log_offset / 1024:,.0f} KiB, tap {(saved[1].log_offset - saved[0].log_offset) / 1024:,.0f} KiB")
+    rate = result.events / replay
+    print(f"  replay: {rate:,.0f} events/s; the tap replays in {tap.events / rate:.3f} s against "
+          f"{saved[1].wall_seconds:.2f} s to simulate and log it ({saved[1].wall_seconds * rate / tap.events:,.0f}x)")

@@ -25,6 +25,7 @@ class ReplayedTap:
     step: int
     digest_ok: bool
     state: TrackerState
+    events: int = 0  # events folded since the previous saved configuration
     frame: dict | None = None
 
     @property
@@ -85,7 +86,8 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
             elif topic == S.TAPS and value.get("event") in ("settled", "unsettled"):
                 tap = ReplayedTap(tap=value["tap"], phase=value["phase"], gamma=value["gamma"],
                                   settled=value["event"] == "settled", step=value["step"],
-                                  digest_ok=state.digest() == value.get("digest"), state=state)
+                                  digest_ok=state.digest() == value.get("digest"), state=state,
+                                  events=result.events - sum(t.events for t in result.taps))
                 result.taps.append(tap)
                 if on_tap is not None:
                     on_tap(tap)
