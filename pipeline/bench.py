@@ -107,10 +107,12 @@ def bench_logging(scene: Scene, quick: bool) -> None:
     import tempfile
     from pathlib import Path
 
-    from pipeline.record import TapPlan, record_bed
+    from pipeline.protocols import Protocol
+    from pipeline.record import record_bed
     from pipeline.replay import replay_log
 
-    plan = TapPlan(gammas=(1.0,))
+    gammas = (1.0,)
+    max_steps = Protocol().max_tap_steps
     rounds = 1 if quick else 3
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "bed.mcap"
@@ -118,14 +120,14 @@ def bench_logging(scene: Scene, quick: bool) -> None:
         for _ in range(rounds):  # interleaved; the minimum is the least disturbed run
             t0 = time.perf_counter()
             s = Simulation.random(scene)
-            for gamma in (0.0,) + plan.gammas:
+            for gamma in (0.0,) + gammas:
                 if gamma:
                     s.set_box_motion(SineTap.from_gamma(gamma, t_start=s.time))
-                s.run_until_settled(plan.max_tap_steps)
+                s.run_until_settled(max_steps)
                 s.set_box_motion(None)
             plain_s.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            saved = record_bed(scene, plan, log)
+            saved = record_bed(scene, log, gammas=gammas)
             logged_s.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = replay_log(log)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pipeline.experiment import ExperimentError
 from pipeline.log_reader import LogError
 from pipeline.recording import RecordingError
 from sim import ConfigError, Scene, Simulation, SimulationError, load_scene
@@ -28,10 +29,20 @@ def _scene(args) -> Scene:
 
 
 def cmd_demo(args) -> int:
+    from pathlib import Path
+
+    from pipeline.demo import run_demo
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    return run_demo(Path(args.out), workers=args.workers, quiet=args.quiet)
+
+
+def cmd_deposit(args) -> int:
     from pipeline.deposit import deposit
 
     scene = _scene(args)
-    print(f"arches demo: depositing {scene.n_particles} disks in a box {scene.box_width} d wide "
+    print(f"arches deposit: {scene.n_particles} disks in a box {scene.box_width} d wide "
           f"(seed {scene.seed}, dt = {scene.dt:g})", flush=True)
     sim = Simulation.random(scene)
 
@@ -47,49 +58,66 @@ def cmd_demo(args) -> int:
 
 
 def cmd_record(args) -> int:
+    import os
     from pathlib import Path
 
     from pipeline import recording
-    from pipeline.record import TapPlan, record_bed
+    from pipeline.experiment import experiment_of_manifest, run_experiment
+    from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
 
-    scene = _scene(args)
-    if args.taps < 0:
-        raise UsageError(f"--taps must not be negative, got {args.taps}")
-    if args.taps and not args.gamma > 0:
-        raise UsageError(f"--gamma must be positive, got {args.gamma}")
-    if args.frames_every < 0:
-        raise UsageError(f"--frames-every must not be negative, got {args.frames_every}")
-    out = Path(args.out) if args.out else Path("recordings") / f"deposit-seed{scene.seed}"
-    plan = TapPlan(gammas=(args.gamma,) * args.taps, frames_every=args.frames_every)
-    recording.prepare(out, args.force)
-    log = out / recording.bed_log_name(0)
-    manifest = {"scene": scene.to_dict(), "protocol": plan.describe(),
-                "beds": [{"bed": 0, "seed": scene.seed, "log": log.name, "status": "running"}]}
-    recording.write_manifest(out, manifest)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    if args.resume:
+        if args.preset or args.config or args.taps is not None:
+            raise UsageError("--resume continues the recording as its manifest describes it: "
+                             "drop --preset, --config and --taps")
+        if not args.out:
+            raise UsageError("--resume needs --out, the recording to continue")
+        out = Path(args.out)
+        experiment = experiment_of_manifest(out)
+    else:
+        if args.preset and args.config:
+            raise UsageError("give --preset or --config, not both")
+        if args.preset:
+            experiment = load_preset(args.preset)
+        elif args.config:
+            experiment = load_experiment(args.config)
+        else:
+            experiment = Experiment(Scene(), Protocol(kind="deposit", constant_gammas=()), "deposit")
+        if args.taps is not None:
+            if args.taps < 1:
+                raise UsageError(f"--taps must be at least 1, got {args.taps}")
+            if not args.gamma > 0:
+                raise UsageError(f"--gamma must be positive, got {args.gamma}")
+            experiment = Experiment(experiment.scene, Protocol(
+                kind="taps", constant_gammas=(args.gamma,), constant_taps=args.taps,
+                frames_every=experiment.protocol.frames_every), experiment.name)
+        if args.seed is not None:
+            if args.seed < 0:
+                raise UsageError(f"--seed must not be negative, got {args.seed}")
+            experiment = Experiment(experiment.scene.replace(seed=args.seed), experiment.protocol, experiment.name)
+        if args.frames_every:
+            if args.frames_every < 0:
+                raise UsageError(f"--frames-every must not be negative, got {args.frames_every}")
+            from dataclasses import replace
+
+            experiment = Experiment(experiment.scene, replace(experiment.protocol, frames_every=args.frames_every),
+                                    experiment.name)
+        out = Path(args.out) if args.out else Path("recordings") / experiment.name
+        recording.prepare(out, args.force)
     say = (lambda *a, **k: None) if args.quiet else print
-    say(f"arches record: {scene.n_particles} disks, seed {scene.seed}, deposit + {args.taps} taps -> {log}")
-
-    def on_tap(t):
-        state = "settled" if t.settled else "NOT settled (step limit)"
-        say(f"  tap {t.tap} ({t.phase}, Gamma {t.gamma:.3g}): {state} after {t.settle_steps:,} steps "
-            f"in {t.wall_seconds:.1f} s; {t.n_contacts} contacts, {t.n_supported} disks with two supports",
-            flush=True)
-
-    def on_progress(s, tap):
-        if s.step % 500_000 < 50_000:
-            say(f"    tap {tap}: t = {s.time:.1f}, supports unchanged for {s.unchanged_steps:,} steps", flush=True)
-
-    try:
-        saved = record_bed(scene, plan, log, on_tap=on_tap, on_progress=on_progress)
-    except SimulationError as exc:
-        manifest["beds"][0]["status"] = f"failed: {exc}"
-        recording.write_manifest(out, manifest)
-        raise
-    manifest["beds"][0]["status"] = "complete"
-    manifest["beds"][0]["taps"] = len(saved)
-    recording.write_manifest(out, manifest)
-    say(f"wrote {out} ({log.stat().st_size / 1024:.0f} KiB log); replay it with: arches replay {out}")
-    return 0
+    p = experiment.protocol
+    say(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
+        f"from seed {experiment.scene.seed}, {workers} worker(s) ({args.executor}) -> {out}"
+        + (" (resuming)" if args.resume else ""), flush=True)
+    outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor, scheduler=args.scheduler,
+                              resume=args.resume, report=lambda line: say(line, flush=True))
+    failed = [o for o in outcomes if o.status != "complete"]
+    for o in failed:
+        print(f"arches: bed {o.bed}: {o.status}", file=sys.stderr)
+    say(f"wrote {out}; replay it with: arches replay {out}")
+    return 1 if failed else 0
 
 
 def cmd_replay(args) -> int:
@@ -130,17 +158,29 @@ def cmd_bench(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="arches", description="Tapped 2D beds of soft frictional disks and their arches.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    demo = sub.add_parser("demo", help="deposit a 512-disk bed and print what it measured")
-    demo.add_argument("--config", help="scene TOML file (default: the paper's reference scene)")
-    demo.add_argument("--seed", type=int, help="random seed (overrides the scene's)")
+    demo = sub.add_parser("demo", help="record the quick preset, replay it and say where everything went")
+    demo.add_argument("--out", default="recordings/demo", help="folder (default recordings/demo; replaced "
+                      "only if an earlier demo wrote it)")
+    demo.add_argument("--workers", type=int, help="processes (default: all cores)")
     demo.add_argument("--quiet", action="store_true", help="no progress lines")
     demo.set_defaults(func=cmd_demo)
-    record = sub.add_parser("record", help="deposit a bed (and tap it), logging every event to MCAP")
-    record.add_argument("--out", help="recording folder (default: recordings/deposit-seedN)")
-    record.add_argument("--config", help="scene TOML file (default: the paper's reference scene)")
-    record.add_argument("--seed", type=int, help="random seed (overrides the scene's)")
-    record.add_argument("--taps", type=int, default=0, help="taps after the deposit (default 0)")
-    record.add_argument("--gamma", type=float, default=1.0, help="tap intensity Gamma = A w^2, in g (default 1)")
+    dep = sub.add_parser("deposit", help="deposit one bed (no log) and print what it measured")
+    dep.add_argument("--config", help="scene TOML file (default: the paper's reference scene)")
+    dep.add_argument("--seed", type=int, help="random seed (overrides the scene's)")
+    dep.add_argument("--quiet", action="store_true", help="no progress lines")
+    dep.set_defaults(func=cmd_deposit)
+    record = sub.add_parser("record", help="run an experiment (deposit, taps, annealing), logging every event")
+    record.add_argument("--preset", help="quick, figures or paper (see README)")
+    record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
+    record.add_argument("--out", help="recording folder (default: recordings/NAME)")
+    record.add_argument("--seed", type=int, help="seed of the first bed (overrides the scene's)")
+    record.add_argument("--taps", type=int, help="instead of the protocol: the deposit, then this many taps")
+    record.add_argument("--gamma", type=float, default=1.0, help="Gamma = A w^2 of those taps, in g (default 1)")
+    record.add_argument("--workers", type=int, help="beds run in this many processes (default: all cores)")
+    record.add_argument("--executor", choices=["local", "dask"], default="local",
+                        help="local processes, or a Dask cluster (with --scheduler)")
+    record.add_argument("--scheduler", help="address of the Dask scheduler, e.g. tcp://host:8786")
+    record.add_argument("--resume", action="store_true", help="continue the recording in --out")
     record.add_argument("--frames-every", type=int, default=0, metavar="K",
                         help="also log a frame every K steps (default: settled frames only)")
     record.add_argument("--force", action="store_true", help="replace an existing recording")
@@ -161,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UsageError, ConfigError, SimulationError, LogError, RecordingError) as exc:
+    except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError) as exc:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

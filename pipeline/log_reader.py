@@ -46,6 +46,12 @@ class LogReader:
             raise LogError(f"{self.path}: not an arches log (no /run message at its start)")
 
     def messages(self) -> Iterator[tuple[str, int, object]]:
+        """(topic, log_time, decoded value) in file order."""
+        for topic, ns, data in self.raw_messages():
+            yield topic, ns, self._decode(topic, data)
+
+    def raw_messages(self) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log_time, undecoded bytes) in file order, up to the end or the cut."""
         channels: dict[int, str] = {}
         with open(self.path, "rb") as f:
             records = StreamReader(f, validate_crcs=True).records
@@ -62,7 +68,10 @@ class LogReader:
                 elif isinstance(record, Message):
                     topic = channels.get(record.channel_id)
                     if topic in S.TOPICS:
-                        yield topic, record.log_time, self._decode(topic, record.data)
+                        yield topic, record.log_time, record.data
+
+    def decode(self, topic: str, data: bytes):
+        return self._decode(topic, data)
 
     def _decode(self, topic: str, data: bytes):
         try:

@@ -18,7 +18,8 @@ from tracker.events import EventBatch
 class LogWriter:
     """An open log: `run` info first, then events, taps, frames and checkpoints."""
 
-    def __init__(self, path: str | Path, run: dict):
+    def __init__(self, path: str | Path, run: dict | None):
+        """Open a new log; with run None the caller copies an old log's /run (see copy)."""
         self.path = Path(path)
         self._file = open(self.path, "wb")
         self._mcap = Writer(self._file, compression=CompressionType.ZSTD)
@@ -36,10 +37,15 @@ class LogWriter:
                 if name not in proto_schema:
                     proto_schema[name] = self._mcap.register_schema(name, "protobuf", S.DESCRIPTORS)
                 self._channels[topic] = self._mcap.register_channel(topic, "protobuf", proto_schema[name])
-        info = {"format": S.FORMAT, "format_version": S.FORMAT_VERSION, "program_version": S.program_version(),
-                "units": S.UNITS, **run}
-        self._json(S.RUN, 0.0, info)
-        self._mcap.flush()
+        if run is not None:
+            info = {"format": S.FORMAT, "format_version": S.FORMAT_VERSION,
+                    "program_version": S.program_version(), "units": S.UNITS, **run}
+            self._json(S.RUN, 0.0, info)
+            self._mcap.flush()
+
+    def copy(self, topic: str, ns: int, data: bytes) -> None:
+        """Add a message read from another log unchanged (resuming a killed run)."""
+        self._mcap.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
 
     def _add(self, topic: str, t: float, data: bytes) -> None:
         ns = S.log_time(t)

@@ -1,56 +1,69 @@
-"""Recording one bed: the initial deposit, then taps, each settled and saved (paper Sec. IV).
+"""Recording one bed: its first configuration, then taps, each settled and saved (paper Sec. IV).
 
-Every saved configuration gets a /taps message with the digest of its supports and contacts,
-a /frames message and a /checkpoint, and ends a chunk of the log, so a killed run keeps every
-tap it finished.
+Every saved configuration gets a /taps message (with the digest of its supports and contacts,
+phi and z), a /frames message and a /checkpoint, and ends a chunk of the log, so a killed run
+keeps every tap it finished. A bed's first configuration is its deposit from the random start,
+or, for a constant-Gamma run, the checkpoint its parent bed saved at that Gamma. With resume,
+a bed whose log was cut short is continued from its last complete tap, bit for bit.
 """
 from __future__ import annotations
 
+import json
+import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from pipeline import log_schema as S
+from pipeline.log_reader import LogError, LogReader
 from pipeline.log_writer import LogWriter
-from sim import Scene, Simulation, SineTap
-from sim.simulation import SETTLE_KE, SETTLE_STEPS
+from pipeline.protocols import Protocol, TapSpec
+from sim import Scene, Simulation, SimulationError, SineTap
 from tracker.contacts import contact_set
 from tracker.digest import digest
 from tracker.events import UNDEFINED, EventBatch
+from tracker.measures import coordination, packing_fraction
 
-OMEGA = 2.0  # the paper's tap frequency w, in sqrt(g/d)
+
+def simple_schedule(gammas=()) -> tuple[TapSpec, ...]:
+    """A deposit, then one tap at each Gamma (phase and branch "constant")."""
+    return (TapSpec(0, "deposit", 0, "deposit", 0.0),) + tuple(
+        TapSpec(k, "constant", 0, "constant", float(g)) for k, g in enumerate(gammas, start=1))
 
 
 @dataclass(frozen=True)
-class TapPlan:
-    """What to do to one bed: deposit, then tap at each Gamma in turn (phase names each tap)."""
+class BedTask:
+    """Everything a worker needs to record (or resume) one bed; picklable."""
 
-    gammas: tuple[float, ...] = ()
-    phases: tuple[str, ...] = ()
-    settle_steps: int = SETTLE_STEPS
-    settle_ke: float = SETTLE_KE
-    max_tap_steps: int = 3_000_000  # 300 sqrt(d/g); a deposit from 100 d settles within 30
-    frames_every: int = 0  # also save a frame every this many steps (0: settled frames only)
-    omega: float = OMEGA
+    folder: str
+    bed: int
+    kind: str  # annealing / deposit / constant
+    scene: Scene
+    protocol: Protocol
+    schedule: tuple[TapSpec, ...]
+    parent_log: str | None = None  # a constant run starts from this log's checkpoint ...
+    parent_tap: int | None = None  # ... saved at this tap
+    resume: bool = False
 
-    def __post_init__(self):
-        if not self.phases:
-            object.__setattr__(self, "phases", ("constant",) * len(self.gammas))
+    @property
+    def log_path(self) -> Path:
+        return Path(self.folder) / f"bed-{self.bed:03d}.mcap"
 
-    def describe(self) -> dict:
-        d = asdict(self)
-        d["gammas"], d["phases"] = list(self.gammas), list(self.phases)
-        return d
+    @property
+    def progress_path(self) -> Path:
+        return Path(self.folder) / f"bed-{self.bed:03d}.progress.json"
 
 
 @dataclass
 class SavedTap:
-    """What was saved at the end of one tap (tap 0 is the deposit)."""
+    """What was saved at the end of one tap (tap 0 is the bed's first configuration)."""
 
     tap: int
     phase: str
+    branch: str
     gamma: float
     settled: bool
     settle_steps: int
@@ -60,15 +73,25 @@ class SavedTap:
     n_contacts: int
     n_supported: int
     n_undefined_slots: int
+    phi: float
+    z: float
     log_offset: int = 0  # bytes of the log once this tap was saved
     wall_seconds: float = field(default=0.0)
 
 
-def configuration_digest(sim: Simulation) -> tuple[str, int]:
-    """The digest of the simulator's own supports and contacts, and the number of contacts."""
+@dataclass
+class BedOutcome:
+    bed: int
+    status: str  # complete / failed: ...
+    taps: int
+    saved: list[SavedTap] = field(default_factory=list)
+
+
+def configuration_digest(sim: Simulation) -> tuple[str, np.ndarray]:
+    """The digest of the simulator's own supports and contacts, and the contact keys."""
     c = sim.contacts()
     keys = contact_set(sim.scene.n_particles, c["i"], c["j"])
-    return digest(sim.n_left, sim.n_right, keys), len(keys)
+    return digest(sim.n_left, sim.n_right, keys), c
 
 
 class _Sink:
@@ -77,65 +100,160 @@ class _Sink:
     def __init__(self, writer: LogWriter):
         self.writer = writer
         self.sim: Simulation | None = None
-        self.events = 0
 
     def __call__(self, batch: EventBatch) -> None:
-        self.events += len(batch.contact) + len(batch.support)
         self.writer.events(batch, self.sim.time)
 
 
-def record_bed(scene: Scene, plan: TapPlan, path: str | Path, bed: int = 0,
-               on_tap: Callable[[SavedTap], None] | None = None,
-               on_progress: Callable[[Simulation, int], None] | None = None) -> list[SavedTap]:
-    """Deposit a bed from the scene's random start, tap it as planned, and log everything."""
-    run = {"scene": scene.to_dict(), "protocol": plan.describe(), "seed": scene.seed, "bed": bed}
-    saved = []
-    with LogWriter(path, run) as writer:
+def _checkpoint_of(log: Path, tap: int) -> dict:
+    reader = LogReader(log)
+    for topic, _, value in reader.messages():
+        if topic == S.CHECKPOINT and value["tap"] == tap:
+            return {name: value[name] for name, _ in S.CHECKPOINT_ARRAYS}
+    raise LogError(f"{log}: no checkpoint of tap {tap} (is the parent bed that far?)")
+
+
+def _resume_prefix(task: BedTask):
+    """Copy the complete taps of a cut log into a new log; return (writer, sim, next tap).
+
+    None when there is nothing to resume from (no log, or not one complete tap).
+    """
+    log = task.log_path
+    if not log.exists():
+        return None
+    try:
+        reader = LogReader(log)
+        raw = list(reader.raw_messages())
+    except LogError:
+        return None
+    ends = [k for k, (topic, _, _) in enumerate(raw) if topic == S.CHECKPOINT]
+    if not ends:
+        return None
+    last = reader.decode(S.CHECKPOINT, raw[ends[-1]][2])
+    tmp = log.with_suffix(".resume.mcap")
+    writer = LogWriter(tmp, None)
+    for k, (topic, ns, data) in enumerate(raw[:ends[-1] + 1]):
+        writer.copy(topic, ns, data)
+        if topic == S.CHECKPOINT:
+            writer.end_tap()  # the same chunk boundaries as the original
+    os.replace(tmp, log)  # from here on the new file is the log; the handle stays valid
+    state = {name: last[name] for name, _ in S.CHECKPOINT_ARRAYS}
+    return writer, state, int(last["tap"]) + 1
+
+
+def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
+            on_progress: Callable[[Simulation, int], None] | None = None) -> BedOutcome:
+    """Record (or resume) one bed; a numerical blow-up stops it with a clear status."""
+    p = task.protocol
+    scene = task.scene
+    run = {"scene": scene.to_dict(), "protocol": p.to_dict(), "seed": scene.seed, "bed": task.bed,
+           "kind": task.kind, "schedule": len(task.schedule)}
+    if task.parent_log is not None:
+        run["start"] = {"log": Path(task.parent_log).name, "tap": task.parent_tap}
+    resumed = _resume_prefix(task) if task.resume else None
+    saved: list[SavedTap] = []
+    t_start = time.perf_counter()
+    if resumed is not None:
+        writer, state, first = resumed
+    else:
+        writer, state, first = LogWriter(task.log_path, run), None, 0
+    status = "complete"
+    with writer:
         sink = _Sink(writer)
-        sim = Simulation.random(scene, event_sink=sink)
+        if state is not None:
+            sim = Simulation.from_checkpoint(scene, state, event_sink=sink)
+        elif task.parent_log is not None:
+            sim = Simulation.from_checkpoint(scene, _checkpoint_of(Path(task.parent_log), task.parent_tap),
+                                             event_sink=sink)
+            sim.reset_clock()  # a new bed: its own step count and clock start at zero
+        else:
+            sim = Simulation.random(scene, event_sink=sink)
         sink.sim = sim
-        schedule = [("deposit", 0.0)] + list(zip(plan.phases, plan.gammas))
-        for tap, (phase, gamma) in enumerate(schedule):
+        _write_progress(task, first, None, t_start)
+        for spec in task.schedule[first:]:
             t0 = time.perf_counter()
-            amplitude = gamma / plan.omega**2
-            writer.tap(sim.time, event="started", tap=tap, phase=phase, gamma=gamma, amplitude=amplitude,
-                       step=sim.step, time=sim.time)
-            if gamma > 0:
-                sim.set_box_motion(SineTap(amplitude=amplitude, t_start=sim.time, omega=plan.omega))
+            amplitude = spec.gamma / p.omega**2
+            writer.tap(sim.time, event="started", tap=spec.tap, phase=spec.phase, branch=spec.branch,
+                       cycle=spec.cycle, gamma=spec.gamma, amplitude=amplitude, step=sim.step, time=sim.time)
             start_step = sim.step
+            if spec.phase == "start":
+                settled = True  # the parent's settled configuration, taken as it is
+            else:
+                if spec.gamma > 0:
+                    sim.set_box_motion(SineTap(amplitude=amplitude, t_start=sim.time, omega=p.omega))
 
-            def progress(s: Simulation, tap=tap):
-                if plan.frames_every:
-                    _frame(writer, s, tap)
-                if on_progress is not None:
-                    on_progress(s, tap)
+                def progress(s: Simulation, tap=spec.tap):
+                    if p.frames_every:
+                        _frame(writer, s, tap)
+                    if on_progress is not None:
+                        on_progress(s, tap)
 
-            result = sim.run_until_settled(plan.max_tap_steps, plan.settle_steps, plan.settle_ke,
-                                           progress=progress, progress_every=plan.frames_every or 50_000)
-            sim.set_box_motion(None)
-            entry = _save(writer, sim, tap, phase, gamma, amplitude, result.settled, sim.step - start_step)
+                try:
+                    result = sim.run_until_settled(p.max_tap_steps, p.settle_steps, p.settle_ke, progress=progress,
+                                                   progress_every=p.frames_every or 50_000)
+                except SimulationError as exc:
+                    status = f"failed at tap {spec.tap}: {exc}"
+                    break
+                sim.set_box_motion(None)
+                settled = result.settled
+            entry = _save(writer, sim, spec, amplitude, settled, sim.step - start_step)
             entry.wall_seconds = time.perf_counter() - t0
             saved.append(entry)
+            _write_progress(task, spec.tap + 1, entry, t_start)
             if on_tap is not None:
                 on_tap(entry)
-    return saved
+    done = first + len(saved)
+    return BedOutcome(task.bed, status, done, saved)
+
+
+def _write_progress(task: BedTask, taps_done: int, entry: SavedTap | None, t_start: float) -> None:
+    """A small file the coordinator polls: progress and readiness of a bed, for any executor."""
+    info = {"bed": task.bed, "taps_done": taps_done, "taps_total": len(task.schedule),
+            "seconds": time.perf_counter() - t_start}
+    if entry is not None:
+        info.update(gamma=entry.gamma, phase=entry.phase, settled=entry.settled,
+                    settle_steps=entry.settle_steps, phi=entry.phi)
+    tmp = task.progress_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(info))
+    os.replace(tmp, task.progress_path)
 
 
 def _frame(writer: LogWriter, sim: Simulation, tap: int) -> None:
     writer.frame(tap, sim.step, sim.time, sim.box_height, sim.positions, sim.angles, sim.velocities, sim.spins)
 
 
-def _save(writer, sim, tap, phase, gamma, amplitude, settled, steps) -> SavedTap:
-    d, n_contacts = configuration_digest(sim)
+def _save(writer: LogWriter, sim: Simulation, spec: TapSpec, amplitude: float, settled: bool, steps: int) -> SavedTap:
+    d, contacts = configuration_digest(sim)
     n_left, n_right = sim.n_left, sim.n_right
-    entry = SavedTap(tap=tap, phase=phase, gamma=gamma, settled=settled, settle_steps=steps, step=sim.step,
-                     time=sim.time, digest=d, n_contacts=n_contacts,
-                     n_supported=int(np.count_nonzero((n_left != UNDEFINED) & (n_right != UNDEFINED))),
-                     n_undefined_slots=int(np.count_nonzero(n_left == UNDEFINED) + np.count_nonzero(n_right == UNDEFINED)))
-    writer.tap(sim.time, event="settled" if settled else "unsettled", tap=tap, phase=phase, gamma=gamma,
-               amplitude=amplitude, step=sim.step, time=sim.time, settle_steps=steps, digest=d,
-               n_contacts=n_contacts, n_supported=entry.n_supported, n_undefined_slots=entry.n_undefined_slots)
-    _frame(writer, sim, tap)
-    writer.checkpoint(tap, sim.step, sim.time, sim.checkpoint())
+    scene = sim.scene
+    pos = sim.positions
+    entry = SavedTap(
+        tap=spec.tap, phase=spec.phase, branch=spec.branch, gamma=spec.gamma, settled=settled, settle_steps=steps,
+        step=sim.step, time=sim.time, digest=d, n_contacts=len(contacts),
+        n_supported=int(np.count_nonzero((n_left != UNDEFINED) & (n_right != UNDEFINED))),
+        n_undefined_slots=int(np.count_nonzero(n_left == UNDEFINED) + np.count_nonzero(n_right == UNDEFINED)),
+        phi=packing_fraction(pos, scene.box_width, scene.diameter),
+        z=coordination(scene.n_particles, contacts["i"], contacts["j"]))
+    writer.tap(sim.time, event="settled" if settled else "unsettled", tap=spec.tap, phase=spec.phase,
+               branch=spec.branch, cycle=spec.cycle, gamma=spec.gamma, amplitude=amplitude, step=sim.step,
+               time=sim.time, settle_steps=steps, digest=d, n_contacts=entry.n_contacts,
+               n_supported=entry.n_supported, n_undefined_slots=entry.n_undefined_slots, phi=entry.phi, z=entry.z)
+    _frame(writer, sim, spec.tap)
+    writer.checkpoint(spec.tap, sim.step, sim.time, sim.checkpoint())
     entry.log_offset = writer.end_tap()
     return entry
+
+
+def record_bed(scene: Scene, path: str | Path, gammas=(), protocol: Protocol | None = None,
+               on_tap: Callable[[SavedTap], None] | None = None) -> list[SavedTap]:
+    """Deposit one bed and tap it once at each Gamma, logging to `path` (tests, benchmarks)."""
+    path = Path(path)
+    protocol = protocol or Protocol(kind="deposit", constant_gammas=())
+    task = BedTask(str(path.parent), 0, "deposit", scene, protocol, simple_schedule(gammas))
+    outcome = run_bed(task, on_tap=on_tap)
+    if task.log_path != path:
+        os.replace(task.log_path, path)
+    task.progress_path.unlink(missing_ok=True)
+    if outcome.status != "complete":
+        raise SimulationError(outcome.status)
+    return outcome.saved

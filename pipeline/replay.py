@@ -10,6 +10,7 @@ import numpy as np
 from pipeline import log_schema as S
 from pipeline.log_reader import LogError, LogReader
 from tracker import arches as A
+from tracker.contacts import pair_keys
 from tracker.events import UNDEFINED, EventBatch, contact_batch, support_batch
 from tracker.reducer import ReplayError, TrackerState, reduce
 
@@ -26,6 +27,8 @@ class ReplayedTap:
     digest_ok: bool
     state: TrackerState
     events: int = 0  # events folded since the previous saved configuration
+    branch: str = ""
+    cycle: int = 0
     frame: dict | None = None
 
     @property
@@ -63,6 +66,13 @@ def _support_events(m: dict) -> np.ndarray:
     return support_batch(np.stack([m["step"], m["i"], m["side"], m["old_value"], m["new_value"]], axis=1))
 
 
+def _state_of_checkpoint(n: int, value: dict) -> TrackerState:
+    wall_touch = np.asarray(value["wall_touch"]).reshape(n, 3)
+    disk, wall = np.nonzero(wall_touch)
+    keys = np.concatenate([pair_keys(n, value["pair_i"], value["pair_j"]), pair_keys(n, disk, -1 - wall)])
+    return TrackerState.from_configuration(value["n_left"], value["n_right"], keys, int(value["step"]))
+
+
 def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = None,
                keep_frames: bool = False) -> ReplayResult:
     """Fold every event of the log; at each settled (or unsettled) tap compare digests.
@@ -73,10 +83,36 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
     reader = LogReader(path)
     result = ReplayResult(Path(path), reader.run)
     n = int(reader.run["scene"]["n_particles"])
-    state = TrackerState.initial(n)
+    # A bed that starts from another bed's configuration (a constant-Gamma run) takes its
+    # first state from its first checkpoint; every other bed starts empty.
+    state = None if reader.run.get("start") else TrackerState.initial(n)
+    pending = pending_frame = None
     empty_c, empty_s = EventBatch.empty()
+
+    def saved(value):
+        tap = ReplayedTap(tap=value["tap"], phase=value["phase"], gamma=value["gamma"],
+                          settled=value["event"] == "settled", step=value["step"],
+                          digest_ok=state.digest() == value.get("digest"), state=state,
+                          events=result.events - sum(t.events for t in result.taps),
+                          branch=value.get("branch", ""), cycle=value.get("cycle", 0))
+        result.taps.append(tap)
+        if on_tap is not None:
+            on_tap(tap)
+
     try:
         for topic, _, value in reader.messages():
+            if state is None:
+                if topic == S.TAPS and value.get("event") in ("settled", "unsettled"):
+                    pending = value
+                elif topic == S.FRAMES:
+                    pending_frame = value
+                elif topic == S.CHECKPOINT:
+                    state = _state_of_checkpoint(n, value)
+                    if pending is not None:
+                        saved(pending)
+                        if keep_frames and pending_frame is not None:
+                            result.taps[-1].frame = pending_frame
+                continue
             if topic == S.CONTACT:
                 state = reduce(state, EventBatch(_contact_events(value), empty_s))
                 result.events += len(value["step"])
@@ -84,13 +120,7 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
                 state = reduce(state, EventBatch(empty_c, _support_events(value)))
                 result.events += len(value["step"])
             elif topic == S.TAPS and value.get("event") in ("settled", "unsettled"):
-                tap = ReplayedTap(tap=value["tap"], phase=value["phase"], gamma=value["gamma"],
-                                  settled=value["event"] == "settled", step=value["step"],
-                                  digest_ok=state.digest() == value.get("digest"), state=state,
-                                  events=result.events - sum(t.events for t in result.taps))
-                result.taps.append(tap)
-                if on_tap is not None:
-                    on_tap(tap)
+                saved(value)
             elif (topic == S.FRAMES and keep_frames and result.taps and value["tap"] == result.taps[-1].tap
                   and value["step"] == result.taps[-1].step):
                 result.taps[-1].frame = value  # the settled frame follows its /taps message

@@ -262,6 +262,15 @@ class Simulation:
         sim._counters[kernel.FORCES_VALID] = 1
         return sim
 
+    def reset_clock(self) -> None:
+        """Start counting steps and time from zero (a new bed from a saved configuration);
+        only allowed with the box at rest."""
+        if self._motion[box.KIND] != box.REST:
+            raise ValueError("reset_clock needs the box at rest")
+        self._counters[kernel.STEP] = 0
+        self._counters[kernel.UNCHANGED] = 0
+        self._clock[kernel.TIME] = 0.0
+
     # -- internals --
     def _advance(self, n_steps: int, settle_steps: int, ke_per_disk: float) -> bool:
         """Run the kernel for up to n_steps; True if it stopped because the bed settled."""

@@ -46,8 +46,8 @@ def brute_force_contacts(positions, scene, box_y=0.0):
 @pytest.fixture(scope="session")
 def reference_log(tmp_path_factory):
     """A real 512-disk deposit and two taps (Gamma 1 and 3) of the paper's scene, logged."""
-    from pipeline.record import TapPlan, record_bed
+    from pipeline.record import record_bed
 
     path = tmp_path_factory.mktemp("reference") / "bed-000.mcap"
-    saved = record_bed(sim.Scene(seed=4), TapPlan(gammas=(1.0, 3.0)), path)
+    saved = record_bed(sim.Scene(seed=4), path, gammas=(1.0, 3.0))
     return path, saved

@@ -13,7 +13,8 @@ import sim
 from pipeline import log_schema as S
 from pipeline.log_reader import LogError, LogReader
 from pipeline.log_writer import LogWriter
-from pipeline.record import TapPlan, record_bed
+from pipeline.protocols import Protocol
+from pipeline.record import record_bed
 from pipeline.replay import replay_log
 
 DATA = Path(__file__).parent / "data"
@@ -91,15 +92,15 @@ def test_foreign_files_are_refused_clearly(tmp_path):
 
 
 def test_unsettled_tap_is_flagged_and_the_run_goes_on(tmp_path):
-    plan = TapPlan(gammas=(1.0,), max_tap_steps=5_000)  # far too few steps to settle a deposit
-    saved = record_bed(SMALL, plan, tmp_path / "bed.mcap")
+    protocol = Protocol(kind="deposit", max_tap_steps=5_000)  # far too few steps to settle a deposit
+    saved = record_bed(SMALL, tmp_path / "bed.mcap", gammas=(1.0,), protocol=protocol)
     assert [s.settled for s in saved] == [False, False]
     result = replay_log(tmp_path / "bed.mcap")
     assert [t.settled for t in result.taps] == [False, False] and result.ok
 
 
 def test_checkpoint_in_the_log_continues_the_bed_bit_for_bit(tmp_path):
-    saved = record_bed(SMALL, TapPlan(), tmp_path / "bed.mcap")
+    saved = record_bed(SMALL, tmp_path / "bed.mcap")
     reader = LogReader(tmp_path / "bed.mcap")
     (checkpoint,) = [v for topic, _, v in reader.messages() if topic == S.CHECKPOINT]
     state = {name: checkpoint[name] for name, _ in S.CHECKPOINT_ARRAYS}
@@ -158,7 +159,7 @@ def _arches(*args):
 
 def test_cli_record_and_replay(tmp_path):
     config = tmp_path / "small.toml"
-    config.write_text("n_particles = 40\nbox_width = 6.0\nfill_height = 15.0\n")
+    config.write_text("[scene]\nn_particles = 40\nbox_width = 6.0\nfill_height = 15.0\n")
     out = tmp_path / "rec"
     made = _arches("record", "--config", str(config), "--taps", "1", "--gamma", "2", "--out", str(out), "--quiet")
     assert made.returncode == 0, made.stderr

@@ -58,16 +58,16 @@ def _arches(*args, cwd=None):
 def test_cli_reports_bad_config_in_one_line(tmp_path, name):
     path = tmp_path / "bad.toml"
     path.write_text(BAD[name][0])
-    out = _arches("demo", "--config", str(path))
+    out = _arches("deposit", "--config", str(path))
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and BAD[name][1] in out.stderr
     assert "Traceback" not in out.stderr
 
 
 def test_cli_missing_file_and_bad_flags(tmp_path):
-    for args, expected in [(("demo", "--config", str(tmp_path / "none.toml")), "cannot read"),
-                           (("demo", "--seed", "x"), "invalid int value"),
-                           (("demo", "--seed", "-3"), "--seed must not be negative"),
+    for args, expected in [(("deposit", "--config", str(tmp_path / "none.toml")), "cannot read"),
+                           (("deposit", "--seed", "x"), "invalid int value"),
+                           (("deposit", "--seed", "-3"), "--seed must not be negative"),
                            (("frobnicate",), "invalid choice")]:
         out = _arches(*args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and expected in out.stderr, out.stderr
@@ -76,7 +76,7 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
 def test_cli_reports_a_blow_up_in_one_line(tmp_path):
     path = tmp_path / "soft.toml"
     path.write_text(GOOD + "k_n = 10.0\n")  # springs so soft that the first impacts sink deep
-    out = _arches("demo", "--config", str(path), "--quiet")
+    out = _arches("deposit", "--config", str(path), "--quiet")
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert "overlaps" in out.stderr and "more than scene.max_overlap" in out.stderr
 
@@ -107,7 +107,7 @@ def test_positions_outside_the_box_are_refused(free_scene):
 def test_demo_prints_what_it_measured(tmp_path):
     path = tmp_path / "small.toml"
     path.write_text(GOOD)
-    out = _arches("demo", "--config", str(path), "--quiet")
+    out = _arches("deposit", "--config", str(path), "--quiet")
     assert out.returncode == 0, out.stderr
     for label in ("simulated time", "steps/s", "kinetic energy", "bed height", "packing fraction",
                   "coordination z"):

@@ -38,6 +38,13 @@ class TrackerState:
         return cls(n_particles, np.zeros(0, np.int64), np.full(n_particles, UNDEFINED, np.int64),
                    np.full(n_particles, UNDEFINED, np.int64))
 
+    @classmethod
+    def from_configuration(cls, n_left, n_right, contact_keys, step: int = 0) -> "TrackerState":
+        """A state given outright (a bed that starts from another bed's saved configuration)."""
+        n_left = np.array(n_left, dtype=np.int64)
+        return cls(len(n_left), np.unique(np.asarray(contact_keys, dtype=np.int64)), n_left,
+                   np.array(n_right, dtype=np.int64), step, step)
+
     def digest(self) -> str:
         return digest(self.n_left, self.n_right, self.contacts)
 

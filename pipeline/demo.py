@@ -1,0 +1,55 @@
+"""`arches demo` (what `make demo` runs): the quick preset recorded, replayed and summarised."""
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+from pipeline import recording
+from pipeline.experiment import run_experiment
+from pipeline.protocols import load_preset
+from pipeline.replay import replay_log
+
+MADE_BY = "arches demo"
+
+
+def prepare_demo_folder(out: Path) -> None:
+    """Replace an earlier demo's folder, never anything else."""
+    if out.exists() and any(out.iterdir()):
+        try:
+            made_by = recording.read_manifest(out).get("made_by")
+        except recording.RecordingError:
+            made_by = None
+        if made_by != MADE_BY:
+            raise recording.RecordingError(f"{out} exists and was not written by arches demo; "
+                                           "move it away or pass --out")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
+    say = (lambda *a, **k: None) if quiet else print
+    experiment = load_preset("quick")
+    prepare_demo_folder(out)
+    workers = workers or os.cpu_count() or 1
+    p = experiment.protocol
+    say(f"arches demo: the quick preset, {p.beds} beds of {experiment.scene.n_particles} disks: deposit, "
+        f"Gamma up to {p.gamma_max} and back in steps of {p.delta_gamma}, then {p.constant_taps} taps at "
+        f"each of {', '.join(map(str, p.constant_gammas))} ({workers} workers)", flush=True)
+    t0 = time.perf_counter()
+    outcomes = run_experiment(experiment, out, workers=workers, report=lambda line: say(line, flush=True),
+                              manifest_extra={"made_by": MADE_BY})
+    recorded = time.perf_counter() - t0
+    failed = [o for o in outcomes if o.status != "complete"]
+    say(f"recorded in {recorded:.0f} s; replaying every log and checking its digests")
+    ok = True
+    for log in recording.logs(out):
+        result = replay_log(log)
+        ok &= result.ok
+        first, last = result.taps[0], result.taps[-1]
+        say(f"  {log.name}: {len(result.taps)} configurations, {result.events:,} events, "
+            f"{'every digest matches' if result.ok else 'DIGESTS DIFFER'}; last (Gamma {last.gamma:.3g}): "
+            f"{last.n_contacts} contacts, {len(last.arches)} arches (first: {len(first.arches)})")
+    say(f"outputs: {out}/manifest.json and {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them)")
+    return 0 if ok and not failed else 1

@@ -1,0 +1,198 @@
+"""Running an experiment: its beds in worker processes or on a Dask cluster, with progress.
+
+Beds: one per seed (seed, seed + 1, ...) with the protocol's deposit and ramps, then for each
+of them one constant-Gamma run per Gamma, started as soon as its parent bed has saved the
+configuration it starts from. Beds write their own logs and a small progress file; the
+coordinator here polls those files, so progress and dependencies work the same for every
+executor. Results do not depend on the executor or on the number of workers.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Callable
+
+from pipeline import recording
+from pipeline.protocols import Experiment, annealing_schedule, branch_tap, constant_schedule
+from pipeline.record import BedOutcome, BedTask, run_bed
+
+POLL_SECONDS = 0.5
+
+
+class ExperimentError(RuntimeError):
+    """Some beds did not finish; the message names them (one line)."""
+
+
+def bed_tasks(experiment: Experiment, folder: Path) -> list[BedTask]:
+    p, scene = experiment.protocol, experiment.scene
+    schedule = tuple(annealing_schedule(p))
+    tasks = [BedTask(str(folder), b, p.kind, scene.replace(seed=scene.seed + b), p, schedule)
+             for b in range(p.beds)]
+    if p.kind == "annealing":
+        for parent in list(tasks):
+            for gamma in p.constant_gammas:
+                start = branch_tap(p, gamma)
+                tasks.append(BedTask(str(folder), len(tasks), "constant", parent.scene, p,
+                                     tuple(constant_schedule(p, start.gamma)),
+                                     parent_log=str(parent.log_path), parent_tap=start.tap))
+    return tasks
+
+
+def manifest_entry(task: BedTask) -> dict:
+    entry = {"bed": task.bed, "kind": task.kind, "seed": task.scene.seed, "log": task.log_path.name,
+             "taps": len(task.schedule), "status": "pending"}
+    if task.parent_log is not None:
+        entry.update(gamma=task.schedule[-1].gamma, parent=Path(task.parent_log).name, parent_tap=task.parent_tap)
+    return entry
+
+
+def experiment_of_manifest(folder: Path) -> Experiment:
+    from pipeline.protocols import experiment_from_dict
+
+    manifest = recording.read_manifest(folder)
+    data = {k: manifest[k] for k in ("name", "scene", "protocol") if k in manifest}
+    if "scene" not in data or "protocol" not in data:
+        raise recording.RecordingError(f"{folder / recording.MANIFEST} does not describe an experiment")
+    data["protocol"] = {k: v for k, v in data["protocol"].items()}
+    return experiment_from_dict(data, str(folder / recording.MANIFEST), data.get("name", folder.name))
+
+
+def _progress(task: BedTask) -> dict:
+    try:
+        return json.loads(task.progress_path.read_text())
+    except (OSError, ValueError):
+        return {"taps_done": 0}
+
+
+def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int]) -> bool:
+    if task.parent_log is None:
+        return True
+    parent = by_log[task.parent_log]
+    return parent.bed in finished or _progress(parent).get("taps_done", 0) > task.parent_tap
+
+
+def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, executor: str = "local",
+                   scheduler: str | None = None, resume: bool = False,
+                   report: Callable[[str], None] = print, manifest_extra: dict | None = None) -> list[BedOutcome]:
+    """Record every bed of the experiment under folder (manifest.json, bed-NNN.mcap)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    tasks = bed_tasks(experiment, folder)
+    manifest = {**experiment.to_dict(), **(manifest_extra or {})}
+    manifest["status"] = "running"
+    old = {}
+    if resume:
+        old = {b["bed"]: b for b in recording.read_manifest(folder).get("beds", [])}
+    manifest["beds"] = [manifest_entry(t) for t in tasks]
+    for entry in manifest["beds"]:
+        if old.get(entry["bed"], {}).get("status") == "complete":
+            entry["status"] = "complete"
+    recording.write_manifest(folder, manifest)
+    todo = [replace(t, resume=resume) for t in tasks if manifest["beds"][t.bed]["status"] != "complete"]
+    finished = {t.bed for t in tasks} - {t.bed for t in todo}
+    by_log = {str(t.log_path): t for t in tasks}
+    outcomes: dict[int, BedOutcome] = {}
+    total = sum(len(t.schedule) for t in tasks)
+    t0 = time.perf_counter()
+    seen: dict[int, int] = {}
+
+    def poll():
+        infos = {t.bed: (_progress(t) if t.bed not in finished else {"taps_done": len(t.schedule)}) for t in tasks}
+        done = sum(info.get("taps_done", 0) for info in infos.values())
+        for t in tasks:
+            info = infos[t.bed]
+            if t.bed not in finished and info.get("taps_done", 0) != seen.get(t.bed) and "gamma" in info:
+                seen[t.bed] = info["taps_done"]
+                report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
+                       f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
+                       f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
+                       f"phi {info['phi']:.4f} | all beds {done}/{total} configurations, "
+                       f"ETA {_eta(time.perf_counter() - t0, done, total)}")
+
+    def finish(outcome: BedOutcome):
+        outcomes[outcome.bed] = outcome
+        finished.add(outcome.bed)
+        manifest["beds"][outcome.bed]["status"] = outcome.status
+        recording.write_manifest(folder, manifest)
+        if outcome.status != "complete":
+            report(f"  bed {outcome.bed} stopped: {outcome.status}")
+
+    if executor == "local" and workers == 1:
+        for task in _order(todo):
+            finish(run_bed(task, on_tap=lambda entry: poll()))
+    else:
+        pool = _pool(executor, workers, scheduler)
+        try:
+            pending, running = list(todo), {}
+            while pending or running:
+                for task in [t for t in pending if _ready(t, by_log, finished)]:
+                    pending.remove(task)
+                    running[pool.submit(run_bed, task)] = task
+                if not running:  # a parent failed: its constant runs cannot start
+                    for task in pending:
+                        finish(BedOutcome(task.bed, "failed: its parent bed did not reach the start tap", 0))
+                    break
+                done = [f for f in running if f.done()]  # concurrent.futures and dask futures alike
+                if not done:
+                    time.sleep(POLL_SECONDS)
+                for future in done:
+                    running.pop(future)
+                    finish(future.result())
+                poll()
+        finally:
+            _close(pool)
+    for t in tasks:
+        t.progress_path.unlink(missing_ok=True)
+        t.log_path.with_suffix(".resume.mcap").unlink(missing_ok=True)  # left by a kill mid-copy
+    failed = [o for o in outcomes.values() if o.status != "complete"]
+    manifest["status"] = "complete" if not failed else "failed"
+    recording.write_manifest(folder, manifest)
+    return [outcomes[b] for b in sorted(outcomes)]
+
+
+def _order(tasks: list[BedTask]) -> list[BedTask]:
+    """Parents before the runs that start from them (one worker)."""
+    return sorted(tasks, key=lambda t: (t.parent_log is not None, t.bed))
+
+
+def _eta(elapsed: float, done: int, total: int) -> str:
+    if done <= 0:
+        return "unknown"
+    left = elapsed / done * (total - done)
+    return f"{left / 60:.1f} min" if left >= 60 else f"{left:.0f} s"
+
+
+def _pool(executor: str, workers: int, scheduler: str | None):
+    if executor == "local":
+        # numba's threading layers are not fork-safe: workers start fresh ("spawn").
+        return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    if executor == "dask":
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'") from None
+        if not scheduler:
+            raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+        return _DaskPool(Client(scheduler))
+    raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
+
+
+class _DaskPool:
+    """The two calls of an executor that the coordinator uses, on a dask.distributed Client."""
+
+    def __init__(self, client):
+        self.client = client
+
+    def submit(self, fn, task):
+        return self.client.submit(fn, task, pure=False, key=f"arches-bed-{task.bed}-{os.getpid()}-{time.time_ns()}")
+
+    def shutdown(self):
+        self.client.close()
+
+
+def _close(pool) -> None:
+    pool.shutdown()

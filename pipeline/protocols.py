@@ -1,0 +1,203 @@
+"""Experiment protocols of the paper (Sec. IV): deposit, annealing ramps, constant-Gamma runs.
+
+Kinds: "deposit" (the initial deposit only), "taps" (the deposit, then constant_taps taps at
+each Gamma of constant_gammas in turn) and "annealing" (below).
+
+An experiment is a scene and a protocol, read from TOML ([scene] and [protocol] tables) or a
+preset (pipeline/presets/*.toml), validated once here. It expands into beds: one annealing bed
+per seed, and for each of those one constant-Gamma run per Gamma in `constant_gammas`, which
+starts from the configuration its parent reached at that Gamma on the reversible (decreasing)
+ramp.
+
+Annealing (the paper's "tapping ramp"): Gamma = k DeltaGamma for k = 1 .. K (K DeltaGamma
+<= Gamma_max), then k = K-1 .. 1 back down, then up again, `cycles` times up and down. The
+first increasing ramp is the irreversible branch, every later ramp the reversible one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from sim import ConfigError, Scene
+from sim.scene import scene_from_dict
+from sim.simulation import SETTLE_KE, SETTLE_STEPS
+
+PRESETS = ("quick", "figures", "paper")
+KINDS = ("deposit", "taps", "annealing")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """What every bed of an experiment goes through; defaults are the paper's."""
+
+    kind: str = "annealing"
+    beds: int = 1
+    delta_gamma: float = 0.0134
+    gamma_max: float = 6.41
+    cycles: int = 1
+    constant_gammas: tuple[float, ...] = (0.71, 4.99)
+    constant_taps: int = 1000
+    settle_steps: int = SETTLE_STEPS
+    settle_ke: float = SETTLE_KE
+    max_tap_steps: int = 3_000_000
+    frames_every: int = 0
+    omega: float = 2.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "constant_gammas", tuple(float(g) for g in self.constant_gammas))
+        _validate(self)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["constant_gammas"] = list(self.constant_gammas)
+        return d
+
+
+def _validate(p: Protocol) -> None:
+    if p.kind not in KINDS:
+        raise ConfigError(f"protocol.kind must be one of {', '.join(KINDS)}, got {p.kind!r}")
+    for name in ("beds", "cycles", "constant_taps", "settle_steps", "max_tap_steps", "frames_every"):
+        value = getattr(p, name)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"protocol.{name} must be an integer, got {value!r}")
+    for name in ("delta_gamma", "gamma_max", "settle_ke", "omega"):
+        value = getattr(p, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"protocol.{name} must be a finite number, got {value!r}")
+    if p.beds < 1:
+        raise ConfigError(f"protocol.beds must be at least 1, got {p.beds}")
+    if p.settle_steps < 1 or p.max_tap_steps < 1:
+        raise ConfigError("protocol.settle_steps and protocol.max_tap_steps must be positive")
+    if p.frames_every < 0:
+        raise ConfigError(f"protocol.frames_every must not be negative, got {p.frames_every}")
+    if p.omega <= 0 or p.settle_ke <= 0:
+        raise ConfigError("protocol.omega and protocol.settle_ke must be positive")
+    if p.kind == "taps":
+        if p.constant_taps < 1:
+            raise ConfigError(f"protocol.constant_taps must be at least 1, got {p.constant_taps}")
+        if not p.constant_gammas or any(g <= 0 for g in p.constant_gammas):
+            raise ConfigError("protocol.constant_gammas must hold at least one Gamma, each positive")
+    if p.kind == "annealing":
+        if p.delta_gamma <= 0:
+            raise ConfigError(f"protocol.delta_gamma must be positive, got {p.delta_gamma}")
+        if p.gamma_max <= 0:
+            raise ConfigError(f"protocol.gamma_max must be positive, got {p.gamma_max}")
+        if p.delta_gamma > p.gamma_max:
+            raise ConfigError(f"protocol.delta_gamma = {p.delta_gamma} is larger than protocol.gamma_max = {p.gamma_max}: "
+                              "the ramp would have no tap")
+        if p.cycles < 1:
+            raise ConfigError(f"protocol.cycles must be at least 1, got {p.cycles}")
+        if p.constant_gammas and p.constant_taps < 1:
+            raise ConfigError(f"protocol.constant_taps must be at least 1 when constant_gammas are given, "
+                              f"got {p.constant_taps}")
+        for g in p.constant_gammas:
+            if not 0 < g <= p.gamma_max:
+                raise ConfigError(f"protocol.constant_gammas holds {g}: each must lie in (0, gamma_max = {p.gamma_max}]")
+
+
+@dataclass(frozen=True)
+class TapSpec:
+    """One saved configuration of a bed: tap 0 is the deposit (or a constant run's start)."""
+
+    tap: int
+    phase: str  # deposit / up / down / constant
+    cycle: int
+    branch: str  # deposit / irreversible / reversible / constant
+    gamma: float
+
+
+def ramp_steps(p: Protocol) -> int:
+    """K: the number of taps of an increasing ramp (K DeltaGamma <= Gamma_max)."""
+    return int(math.floor(p.gamma_max / p.delta_gamma + 1e-9))
+
+
+def annealing_schedule(p: Protocol) -> list[TapSpec]:
+    """A bed's saved configurations: the deposit, then its taps (ramps, or constant taps)."""
+    out = [TapSpec(0, "deposit", 0, "deposit", 0.0)]
+    if p.kind == "deposit":
+        return out
+    if p.kind == "taps":
+        for g in p.constant_gammas:
+            out += [TapSpec(len(out) + k, "constant", 0, "constant", g) for k in range(p.constant_taps)]
+        return out
+    k_max = ramp_steps(p)
+    for cycle in range(1, p.cycles + 1):
+        for k in range(1, k_max + 1):
+            out.append(TapSpec(len(out), "up", cycle, "irreversible" if cycle == 1 else "reversible",
+                               k * p.delta_gamma))
+        for k in range(k_max - 1, 0, -1):
+            out.append(TapSpec(len(out), "down", cycle, "reversible", k * p.delta_gamma))
+    return out
+
+
+def branch_tap(p: Protocol, gamma: float) -> TapSpec:
+    """The tap of the first decreasing ramp whose Gamma is nearest `gamma` (ties: the later)."""
+    down = [t for t in annealing_schedule(p) if t.phase == "down" and t.cycle == 1]
+    if not down:  # a ramp of one tap has no way down; start from its top
+        down = [t for t in annealing_schedule(p) if t.phase == "up"]
+    return min(reversed(down), key=lambda t: abs(t.gamma - gamma))
+
+
+def constant_schedule(p: Protocol, gamma: float) -> list[TapSpec]:
+    """A constant run: its starting configuration (tap 0), then constant_taps taps at gamma."""
+    return [TapSpec(0, "start", 0, "constant", gamma)] + [
+        TapSpec(k, "constant", 0, "constant", gamma) for k in range(1, p.constant_taps + 1)]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    scene: Scene
+    protocol: Protocol
+    name: str = "experiment"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "scene": self.scene.to_dict(), "protocol": self.protocol.to_dict()}
+
+
+def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
+    unknown = sorted(set(data) - {"scene", "protocol", "name"})
+    if unknown:
+        raise ConfigError(f"unknown table or key {unknown[0]!r} in {where} (known: name, protocol, scene)")
+    scene = scene_from_dict(data.get("scene", {}), f"[scene] of {where}")
+    table = data.get("protocol", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"[protocol] of {where} must be a table")
+    known = {f.name for f in dataclasses.fields(Protocol)}
+    bad = sorted(set(table) - known)
+    if bad:
+        raise ConfigError(f"unknown key {bad[0]!r} in [protocol] of {where} (known: {', '.join(sorted(known))})")
+    values = dict(table)
+    for key in ("delta_gamma", "gamma_max", "settle_ke", "omega"):
+        if isinstance(values.get(key), int) and not isinstance(values.get(key), bool):
+            values[key] = float(values[key])
+    if "constant_gammas" in values and not isinstance(values["constant_gammas"], list):
+        raise ConfigError(f"protocol.constant_gammas must be a list of numbers in {where}")
+    try:
+        protocol = Protocol(**values)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"[protocol] of {where}: {exc}") from None
+    return Experiment(scene, protocol, str(data.get("name", name)))
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    return experiment_from_dict(data, str(path), path.stem)
+
+
+def load_preset(name: str) -> Experiment:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    text = resources.files("pipeline").joinpath("presets", f"{name}.toml").read_text()
+    return experiment_from_dict(tomllib.loads(text), f"preset {name}", name)
