@@ -4,7 +4,8 @@ Simulator: steps/s and particle-steps/s in the falling phase and in the dense se
 time to settle a deposit from the random start, the cost of support tracking and of contact
 events, and all of it for several Verlet skins (a skin near zero is a cell list every step).
 Logs: the cost of recording every topic against the same run unlogged, events and bytes per
-tap, and replay speed against simulation speed.
+tap, and replay speed against simulation speed. Taps: taps per hour with one and two workers,
+steps per tap against Gamma, and the projected wall time of the `paper` preset.
 """
 from __future__ import annotations
 
@@ -59,6 +60,9 @@ def run_benchmarks(quick: bool = False, skins=None, only: str | None = None) -> 
     if only in (None, "log"):
         print()
         bench_logging(scene, quick)
+    if only in (None, "taps"):
+        print()
+        bench_taps(scene, quick)
     return 0
 
 
@@ -133,6 +137,14 @@ def bench_logging(scene: Scene, quick: bool) -> None:
         result = replay_log(log)
         replay = time.perf_counter() - t0
         size = log.stat().st_size
+        from pipeline.tables import recording_tables
+
+        t0 = time.perf_counter()
+        recording_tables(log, static=False)
+        tables_dynamic = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        recording_tables(log, static=True)
+        tables_static = time.perf_counter() - t0
     assert result.ok, "replay of the benchmark log failed its digests"
     steps = sum(t.settle_steps for t in saved)
     plain, logged = min(plain_s), min(logged_s)
@@ -146,3 +158,67 @@ def bench_logging(scene: Scene, quick: bool) -> None:
     rate = result.events / replay
     print(f"  replay: {rate:,.0f} events/s; the tap replays in {tap.events / rate:.3f} s against "
           f"{saved[1].wall_seconds:.2f} s to simulate and log it ({saved[1].wall_seconds * rate / tap.events:,.0f}x)")
+    n_conf = len(result.taps)
+    print(f"  replay to tables: {n_conf / tables_dynamic:.1f} saved configurations/s without the static criteria, "
+          f"{n_conf / tables_static:.1f} with them")
+
+
+def bench_taps(scene: Scene, quick: bool) -> None:
+    """Annealing ramps of the reference scene on two beds, with one and with two workers."""
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+
+    from pipeline.experiment import run_experiment
+    from pipeline.protocols import Experiment, Protocol, annealing_schedule, branch_tap, load_preset
+
+    protocol = Protocol(kind="annealing", beds=2, delta_gamma=1.5 if quick else 0.5,
+                        gamma_max=4.5 if quick else 6.0, cycles=1, constant_gammas=())
+    experiment = Experiment(scene, protocol, "bench")
+    walls, outcomes = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            outcomes[workers] = run_experiment(experiment, Path(tmp) / f"w{workers}", workers=workers,
+                                               report=lambda line: None)
+            walls[workers] = time.perf_counter() - t0
+    saved = [entry for o in outcomes[1] for entry in o.saved]
+    taps = [e for e in saved if e.phase != "deposit"]
+    n_saved = len(saved)
+    print(f"taps: reference scene, 2 beds, deposit + ramp up to Gamma {protocol.gamma_max} and down "
+          f"in steps of {protocol.delta_gamma} ({n_saved} saved configurations)")
+    for workers, wall in walls.items():
+        print(f"  {workers} worker(s): {wall:.0f} s, {n_saved / wall * 3600:,.0f} saved configurations per hour")
+    print(f"  two workers against one: {walls[1] / walls[2]:.2f}x")
+    print("  | Gamma | phase | mean steps per tap | mean seconds per tap (1 worker) |")
+    print("  |---|---|---|---|")
+    rows = {}
+    for e in taps:
+        rows.setdefault((round(e.gamma, 4), e.phase), []).append(e)
+    for (gamma, phase), entries in sorted(rows.items(), key=lambda kv: (kv[0][1] != "up", kv[0][0])):
+        print(f"  | {gamma:g} | {phase} | {np.mean([e.settle_steps for e in entries]):,.0f} | "
+              f"{np.mean([e.wall_seconds for e in entries]):.2f} |")
+    # Projection: seconds per tap interpolated in Gamma; one annealing bed and its two
+    # constant runs on two workers, each constant run starting when the ramp reaches it.
+    gammas = np.array(sorted({e.gamma for e in taps}))
+    seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
+    deposit = np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])
+    paper = load_preset("paper").protocol
+    schedule = annealing_schedule(paper)
+    per_tap = np.interp([t.gamma for t in schedule[1:]], gammas, seconds)
+    ends = deposit + np.concatenate([[0.0], np.cumsum(per_tap)])  # time at which tap k is saved
+    anneal = ends[-1]
+    free = [anneal, 0.0]  # worker 0 runs the ramp; worker 1 is free
+    finish = anneal
+    for gamma in sorted(paper.constant_gammas, key=lambda g: branch_tap(paper, g).tap):
+        start = ends[branch_tap(paper, gamma).tap]
+        length = paper.constant_taps * float(np.interp(gamma, gammas, seconds))
+        w = int(np.argmin(free))
+        begin = max(start, free[w])
+        free[w] = begin + length
+        finish = max(finish, free[w])
+    one_worker = anneal + sum(paper.constant_taps * float(np.interp(g, gammas, seconds)) for g in paper.constant_gammas)
+    print(f"  projected `paper` preset ({len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x "
+          f"{paper.constant_taps} constant taps): {one_worker / 3600:.2f} h on one worker, "
+          f"{finish / 3600:.2f} h on two")

@@ -146,7 +146,15 @@ def cmd_replay(args) -> int:
         note = "; the log is cut short after its last complete tap" if result.truncated else ""
         print(f"  {len(result.taps)} taps, {result.events:,} events in {wall:.2f} s: "
               + ("every digest matches" if not bad else f"{bad} digests differ") + note)
-    return 1 if failures else 0
+    if failures:
+        return 1
+    if not args.no_tables:
+        from pipeline.tables import recording_tables, write_tables
+
+        t0 = time.perf_counter()
+        paths = write_tables(Path(args.path), recording_tables(Path(args.path), static=not args.no_static))
+        print(f"tables ({time.perf_counter() - t0:.1f} s): " + ", ".join(str(p) for p in paths.values()))
+    return 0
 
 
 def cmd_bench(args) -> int:
@@ -188,11 +196,13 @@ def build_parser() -> argparse.ArgumentParser:
     record.set_defaults(func=cmd_record)
     replay = sub.add_parser("replay", help="fold a recording's events and check every digest")
     replay.add_argument("path", help="recording folder or .mcap log")
+    replay.add_argument("--no-tables", action="store_true", help="only check the digests")
+    replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.set_defaults(func=cmd_replay)
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
     bench.add_argument("--quick", action="store_true", help="short runs (for a smoke check)")
     bench.add_argument("--skins", type=float, nargs="*", help="Verlet skins to compare (in d)")
-    bench.add_argument("--only", choices=["sim", "log"], help="run one group of benchmarks")
+    bench.add_argument("--only", choices=["sim", "log", "taps"], help="run one group of benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -51,5 +51,9 @@ def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
         say(f"  {log.name}: {len(result.taps)} configurations, {result.events:,} events, "
             f"{'every digest matches' if result.ok else 'DIGESTS DIFFER'}; last (Gamma {last.gamma:.3g}): "
             f"{last.n_contacts} contacts, {len(last.arches)} arches (first: {len(first.arches)})")
-    say(f"outputs: {out}/manifest.json and {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them)")
+    from pipeline.tables import recording_tables, write_tables
+
+    paths = write_tables(out, recording_tables(out))
+    say(f"outputs: {out}/manifest.json, {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them),")
+    say(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())})")
     return 0 if ok and not failed else 1

@@ -23,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from sim import ConfigError, Scene
+from sim.config import from_table
 from sim.scene import scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
 
@@ -163,25 +164,11 @@ def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
     if unknown:
         raise ConfigError(f"unknown table or key {unknown[0]!r} in {where} (known: name, protocol, scene)")
     scene = scene_from_dict(data.get("scene", {}), f"[scene] of {where}")
-    table = data.get("protocol", {})
-    if not isinstance(table, dict):
-        raise ConfigError(f"[protocol] of {where} must be a table")
-    known = {f.name for f in dataclasses.fields(Protocol)}
-    bad = sorted(set(table) - known)
-    if bad:
-        raise ConfigError(f"unknown key {bad[0]!r} in [protocol] of {where} (known: {', '.join(sorted(known))})")
-    values = dict(table)
-    for key in ("delta_gamma", "gamma_max", "settle_ke", "omega"):
-        if isinstance(values.get(key), int) and not isinstance(values.get(key), bool):
-            values[key] = float(values[key])
-    if "constant_gammas" in values and not isinstance(values["constant_gammas"], list):
+    # A file without [protocol] describes one deposit, not the paper's hours-long annealing.
+    table = data.get("protocol", {"kind": "deposit", "constant_gammas": []})
+    if isinstance(table, dict) and not isinstance(table.get("constant_gammas", []), list):
         raise ConfigError(f"protocol.constant_gammas must be a list of numbers in {where}")
-    try:
-        protocol = Protocol(**values)
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"[protocol] of {where}: {exc}") from None
+    protocol = from_table(Protocol, table, f"[protocol] of {where}")
     return Experiment(scene, protocol, str(data.get("name", name)))
 
 

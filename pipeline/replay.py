@@ -29,6 +29,7 @@ class ReplayedTap:
     events: int = 0  # events folded since the previous saved configuration
     branch: str = ""
     cycle: int = 0
+    info: dict = field(default_factory=dict)  # the /taps message of this configuration
     frame: dict | None = None
 
     @property
@@ -94,7 +95,7 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
                           settled=value["event"] == "settled", step=value["step"],
                           digest_ok=state.digest() == value.get("digest"), state=state,
                           events=result.events - sum(t.events for t in result.taps),
-                          branch=value.get("branch", ""), cycle=value.get("cycle", 0))
+                          branch=value.get("branch", ""), cycle=value.get("cycle", 0), info=value)
         result.taps.append(tap)
         if on_tap is not None:
             on_tap(tap)

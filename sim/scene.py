@@ -12,6 +12,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.config import from_table
 from sim.errors import ConfigError
 
 # Random sequential addition of disks jams near an area fraction of 0.547 in 2D; asking for
@@ -161,21 +162,7 @@ def _check_time_step(scene: Scene) -> None:
 
 def scene_from_dict(data: dict, where: str = "scene") -> Scene:
     """Build a Scene from a TOML table; unknown keys are an error, not a silent default."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where} must be a table")
-    known = {f.name for f in dataclasses.fields(Scene)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(f"unknown key {unknown[0]!r} in {where} (known: {', '.join(sorted(known))})")
-    values = dict(data)
-    for name in ("n_particles", "seed"):
-        # TOML writes 512 and 512.0 differently; accept an integral float for counts.
-        if isinstance(values.get(name), float) and values[name].is_integer():
-            values[name] = int(values[name])
-    for name, value in values.items():
-        if name not in ("n_particles", "seed") and isinstance(value, int) and not isinstance(value, bool):
-            values[name] = float(value)
-    return Scene(**values)
+    return from_table(Scene, data, where)
 
 
 def load_scene(path: str | Path) -> Scene:

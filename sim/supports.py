@@ -203,6 +203,16 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
 
 
 @helper
+def _emit(events, n_ev, step, i, side, old, new):
+    events[n_ev, 0] = step
+    events[n_ev, 1] = i
+    events[n_ev, 2] = side
+    events[n_ev, 3] = old
+    events[n_ev, 4] = new
+    return n_ev + 1
+
+
+@helper
 def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v, radius, width,
                     step, record, events, n_ev):
     """Apply the protocol to every disk until nothing changes; write one event per changed side.
@@ -252,19 +262,9 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
             n_right[i] = right
             if record:
                 if left != old_l:
-                    events[n_ev, 0] = step
-                    events[n_ev, 1] = i
-                    events[n_ev, 2] = SIDE_LEFT
-                    events[n_ev, 3] = old_l
-                    events[n_ev, 4] = left
-                    n_ev += 1
+                    n_ev = _emit(events, n_ev, step, i, SIDE_LEFT, old_l, left)
                 if right != old_r:
-                    events[n_ev, 0] = step
-                    events[n_ev, 1] = i
-                    events[n_ev, 2] = SIDE_RIGHT
-                    events[n_ev, 3] = old_r
-                    events[n_ev, 4] = right
-                    n_ev += 1
+                    n_ev = _emit(events, n_ev, step, i, SIDE_RIGHT, old_r, right)
     return n_ev, changed, stuck
 
 

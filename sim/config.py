@@ -1,0 +1,33 @@
+"""Frozen dataclasses from TOML tables: unknown keys are errors, numbers take the field's kind."""
+from __future__ import annotations
+
+import dataclasses
+
+from sim.errors import ConfigError
+
+
+def from_table(cls, data, where: str):
+    """cls(**data) after checking the keys; an integral float fills an int field (TOML writes
+    512.0 for 512 easily) and an int fills a float field. Validation is cls's own."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]!r} in {where} (known: {', '.join(sorted(fields))})")
+    values = {}
+    for name, value in data.items():
+        default = fields[name].default
+        if isinstance(default, bool) or isinstance(value, bool):
+            pass
+        elif isinstance(default, int) and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        elif isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        values[name] = value
+    try:
+        return cls(**values)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}") from None
