@@ -7,6 +7,7 @@ import sys
 from pipeline.experiment import ExperimentError
 from pipeline.log_reader import LogError
 from pipeline.recording import RecordingError
+from pipeline.static_positions import PositionsError
 from sim import ConfigError, Scene, Simulation, SimulationError, load_scene
 
 
@@ -157,6 +158,26 @@ def cmd_replay(args) -> int:
     return 0
 
 
+def cmd_static(args) -> int:
+    from pathlib import Path
+
+    from pipeline.static_positions import analyse
+
+    path = Path(args.positions)
+    if not args.box_width > 0:
+        raise UsageError(f"--box-width must be positive, got {args.box_width}")
+    if not 0 <= args.tolerance < 0.5:
+        raise UsageError(f"--tolerance must lie in [0, 0.5), got {args.tolerance}")
+    if not args.diameter > 0:
+        raise UsageError(f"--diameter must be positive, got {args.diameter}")
+    out = Path(args.out) if args.out else path.with_name(path.stem + "-static")
+    if (out / "tables").exists() and not args.force:
+        raise UsageError(f"{out / 'tables'} exists; use --force to replace it")
+    paths = analyse(path, args.box_width, args.tolerance, args.diameter, args.seed, out, args.criterion)
+    print(f"arches static: {path} -> " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
 def cmd_bench(args) -> int:
     from pipeline.bench import run_benchmarks
 
@@ -199,6 +220,18 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.set_defaults(func=cmd_replay)
+    static = sub.add_parser("static", help="arches of a configuration without history (CSV or parquet of x, y)")
+    static.add_argument("positions", help="CSV or parquet file with columns x, y and optionally diameter")
+    static.add_argument("--box-width", type=float, required=True, help="width of the box, same unit as x")
+    static.add_argument("--tolerance", type=float, default=0.05,
+                        help="contact when centres are closer than d (1 + tolerance) (default 0.05)")
+    static.add_argument("--diameter", type=float, default=1.0, help="disk diameter when there is no column (1)")
+    static.add_argument("--criterion", choices=["random", "lowest"], default="random",
+                        help="supports written to the particles table (the arches table has both)")
+    static.add_argument("--seed", type=int, default=0, help="seed of the random criterion")
+    static.add_argument("--out", help="folder for tables/ (default: POSITIONS-static next to the file)")
+    static.add_argument("--force", action="store_true", help="replace existing tables")
+    static.set_defaults(func=cmd_static)
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
     bench.add_argument("--quick", action="store_true", help="short runs (for a smoke check)")
     bench.add_argument("--skins", type=float, nargs="*", help="Verlet skins to compare (in d)")
@@ -211,7 +244,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError) as exc:
+    except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError,
+            PositionsError) as exc:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
