@@ -7,6 +7,7 @@ import sys
 from pipeline.experiment import ExperimentError
 from pipeline.log_reader import LogError
 from pipeline.recording import RecordingError
+from pipeline.report import ReportError
 from pipeline.static_positions import PositionsError
 from sim import ConfigError, Scene, Simulation, SimulationError, load_scene
 
@@ -178,6 +179,19 @@ def cmd_static(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from pathlib import Path
+
+    from pipeline.report import make_report
+
+    folder = Path(args.path)
+    if not folder.is_dir():
+        raise UsageError(f"{folder} is not a recording folder")
+    paths = make_report(folder)
+    print(f"arches report: {len(paths) - 1} figures in {folder / 'figures'}, summary in {paths[-1]}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from pipeline.bench import run_benchmarks
 
@@ -220,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.set_defaults(func=cmd_replay)
+    report = sub.add_parser("report", help="the paper's figures and report.md from a recording's tables")
+    report.add_argument("path", help="recording folder (after arches replay)")
+    report.set_defaults(func=cmd_report)
     static = sub.add_parser("static", help="arches of a configuration without history (CSV or parquet of x, y)")
     static.add_argument("positions", help="CSV or parquet file with columns x, y and optionally diameter")
     static.add_argument("--box-width", type=float, required=True, help="width of the box, same unit as x")
@@ -245,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return args.func(args)
     except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError,
-            PositionsError) as exc:
+            PositionsError, ReportError) as exc:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -53,7 +53,11 @@ def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
             f"{last.n_contacts} contacts, {len(last.arches)} arches (first: {len(first.arches)})")
     from pipeline.tables import recording_tables, write_tables
 
+    from pipeline.report import make_report
+
     paths = write_tables(out, recording_tables(out))
+    figures = make_report(out)
     say(f"outputs: {out}/manifest.json, {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them),")
-    say(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())})")
+    say(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())}),")
+    say(f"         {out}/figures/ ({len(figures) - 1} figures) and {figures[-1]}")
     return 0 if ok and not failed else 1

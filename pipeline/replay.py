@@ -67,6 +67,10 @@ def _support_events(m: dict) -> np.ndarray:
     return support_batch(np.stack([m["step"], m["i"], m["side"], m["old_value"], m["new_value"]], axis=1))
 
 
+# Logs written before /taps carried the branch name it from the phase (deposit, constant).
+_BRANCH_OF_PHASE = {"deposit": "deposit", "constant": "constant", "start": "constant"}
+
+
 def _state_of_checkpoint(n: int, value: dict) -> TrackerState:
     wall_touch = np.asarray(value["wall_touch"]).reshape(n, 3)
     disk, wall = np.nonzero(wall_touch)
@@ -95,7 +99,8 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
                           settled=value["event"] == "settled", step=value["step"],
                           digest_ok=state.digest() == value.get("digest"), state=state,
                           events=result.events - sum(t.events for t in result.taps),
-                          branch=value.get("branch", ""), cycle=value.get("cycle", 0), info=value)
+                          branch=value.get("branch") or _BRANCH_OF_PHASE.get(value["phase"], ""),
+                          cycle=value.get("cycle", 0), info=value)
         result.taps.append(tap)
         if on_tap is not None:
             on_tap(tap)

@@ -1,0 +1,215 @@
+"""`arches report RECORDING`: the paper's figures and key numbers, from the tables alone.
+
+Error bars are standard errors over the saved configurations that share a Gamma (every bed
+and every tap at that Gamma). Fig. 3 and 4 use the reversible branch (all taps when a
+recording has none); Figs. 5-7 use two Gammas: those of the constant-Gamma runs if there are
+any, else the lowest and the highest Gamma of the reversible branch.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from tracker.span_model import span_density
+
+FIGURES = ("fig2_snapshots.png", "fig3_z_phi.png", "fig4_arches_per_disk.png", "fig5_arch_sizes.png",
+           "fig6_spans.png", "fig7_static_criteria.png")
+
+
+class ReportError(ValueError):
+    """Tables that are missing or cannot make a report (one line)."""
+
+
+def _load(folder: Path) -> dict[str, pd.DataFrame]:
+    tables = {}
+    for name in ("taps", "arches", "particles", "runs"):
+        path = folder / "tables" / f"{name}.parquet"
+        if not path.exists():
+            raise ReportError(f"{path} is missing: run `arches replay {folder}` first")
+        tables[name] = pd.read_parquet(path)
+    if tables["taps"].empty:
+        raise ReportError(f"{folder}: the taps table is empty")
+    return tables
+
+
+def _by_gamma(df: pd.DataFrame, column: str) -> pd.DataFrame:
+    g = df.groupby(df["gamma"].round(6))[column]
+    out = pd.DataFrame({"mean": g.mean(), "count": g.count(), "std": g.std(ddof=1)})
+    out["err"] = (out["std"] / np.sqrt(out["count"])).fillna(0.0)
+    return out
+
+
+def _reversible(taps: pd.DataFrame) -> pd.DataFrame:
+    rev = taps[taps["branch"] == "reversible"]
+    return rev if not rev.empty else taps[taps["branch"] != "deposit"]
+
+
+def _two_gammas(taps: pd.DataFrame) -> list[float]:
+    """The constant runs' lowest and highest Gamma, completed from the reversible branch."""
+    constant = sorted(taps[taps["phase"] == "constant"]["gamma"].round(6).unique())
+    rev = sorted(_reversible(taps)["gamma"].round(6).unique())
+    if len(constant) >= 2:
+        return [constant[0], constant[-1]]
+    return sorted(set(constant) | ({rev[0], rev[-1]} if not constant else {rev[-1]} if rev else set()))[:2]
+
+
+def _configs_at(taps: pd.DataFrame, gamma: float) -> pd.DataFrame:
+    """Saved configurations at gamma: the constant runs' taps if any, else the reversible ones."""
+    at = taps[(taps["gamma"].round(6) == gamma) & (taps["phase"] == "constant")]
+    return at if not at.empty else _reversible(taps)[_reversible(taps)["gamma"].round(6) == gamma]
+
+
+def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str) -> tuple[np.ndarray, np.ndarray]:
+    """Mean n(s) per configuration (s = 1 counts disks in no arch) and its standard error."""
+    keys = set(zip(configs["run"], configs["bed"], configs["tap"]))
+    sub = arches[arches["criterion"] == criterion]
+    sub = sub[[k in keys for k in zip(sub["run"], sub["bed"], sub["tap"])]]
+    counts = np.zeros((len(keys), n + 1))
+    index = {k: i for i, k in enumerate(sorted(keys))}
+    for (run, bed, tap), group in sub.groupby(["run", "bed", "tap"]):
+        row = index[(run, bed, tap)]
+        sizes = group["size"].to_numpy()
+        np.add.at(counts[row], sizes, 1)
+    counts[:, 1] = n - counts @ np.arange(n + 1)  # disks in no arch of two or more
+    mean = counts.mean(axis=0)
+    err = counts.std(axis=0, ddof=1) / np.sqrt(len(keys)) if len(keys) > 1 else np.zeros(n + 1)
+    return mean, err
+
+
+def make_report(folder: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(folder)
+    t = _load(folder)
+    taps, arches, particles, runs = t["taps"], t["arches"], t["particles"], t["runs"]
+    n = int(runs["n_particles"].iloc[0])
+    width = float(runs["box_width"].iloc[0])
+    out = folder / "figures"
+    out.mkdir(exist_ok=True)
+    rev = _reversible(taps)
+    gammas = _two_gammas(taps)
+    lines = [f"# arches report: {folder.name}", "",
+             f"{len(runs)} beds of {n} disks, {len(taps)} saved configurations "
+             f"({int((taps['branch'] == 'reversible').sum())} on the reversible branch). "
+             "Error bars: standard errors over the configurations at each Gamma.", ""]
+
+    # Fig. 3: z, z_support (reversible) and phi (with the irreversible branch in an inset).
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for column, label, style in (("z", "<z>", "--o"), ("z_support", "<z>_support", "-s")):
+        g = _by_gamma(rev, column)
+        a.errorbar(g.index, g["mean"], yerr=g["err"], fmt=style, ms=3, label=label)
+    a.set_xlabel("Gamma"), a.set_ylabel("contacts per disk"), a.legend(), a.set_title("(a) reversible branch")
+    g = _by_gamma(rev, "phi")
+    b.errorbar(g.index, g["mean"], yerr=g["err"], fmt="-o", ms=3)
+    b.set_xlabel("Gamma"), b.set_ylabel("phi"), b.set_title("(b) packing fraction")
+    inset = b.inset_axes([0.55, 0.55, 0.4, 0.38])
+    for branch, style in (("irreversible", "-"), ("reversible", "-")):
+        g = _by_gamma(taps[taps["branch"] == branch], "phi")
+        if not g.empty:
+            inset.plot(g.index, g["mean"], style, lw=1, label=branch)
+    inset.tick_params(labelsize=6)
+    inset.legend(fontsize=5)
+    fig.tight_layout()
+    paths = [out / "fig3_z_phi.png"]
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    # Fig. 4: arches per disk.
+    fig, ax = plt.subplots(figsize=(5, 4))
+    g = _by_gamma(rev, "arches_per_disk")
+    ax.errorbar(g.index, g["mean"], yerr=g["err"], fmt="-o", ms=3)
+    ax.set_xlabel("Gamma"), ax.set_ylabel("arches per disk")
+    fig.tight_layout()
+    paths.append(out / "fig4_arches_per_disk.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    if not g.empty:
+        peak = g["mean"].idxmax()
+        lines.append(f"- arches per disk peak at Gamma {peak:.3g}: {g['mean'].max():.4f}")
+
+    # Fig. 5: n(s) at two Gammas with second-order polynomial fits of log n(s).
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for gamma, marker in zip(gammas, ("^", "v")):
+        mean, err = _n_of_s(arches, _configs_at(taps, gamma), n, "dynamic")
+        s = np.nonzero(mean > 0)[0]
+        s = s[s >= 1]
+        ax.errorbar(s, mean[s], yerr=err[s], fmt=marker, label=f"Gamma = {gamma:g}")
+        if len(s) >= 3:
+            coef = np.polyfit(s, np.log(mean[s]), 2)
+            fine = np.linspace(s.min(), s.max(), 50)
+            ax.plot(fine, np.exp(np.polyval(coef, fine)), "-", lw=1)
+            lines.append(f"- Gamma {gamma:g}: log n(s) = {coef[0]:.3f} s^2 + {coef[1]:.3f} s + {coef[2]:.3f}")
+    ax.set_yscale("log"), ax.set_xlabel("s"), ax.set_ylabel("n(s)"), ax.legend()
+    fig.tight_layout()
+    paths.append(out / "fig5_arch_sizes.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    # Fig. 6: span distributions for s = 2, 3, 4 with the restricted random walk model.
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
+    for s_size, ax in zip((2, 3, 4), axes):
+        bins = np.linspace(0, s_size - 1, 4 * (s_size - 1) * 5 + 1)
+        centres = 0.5 * (bins[1:] + bins[:-1])
+        for gamma, style in zip(gammas, (":", "--")):
+            keys = set(zip(*(_configs_at(taps, gamma)[c] for c in ("run", "bed", "tap"))))
+            sub = arches[(arches["criterion"] == "dynamic") & (arches["size"] == s_size)]
+            spans = sub[[k in keys for k in zip(sub["run"], sub["bed"], sub["tap"])]]["span"]
+            if len(spans):
+                density, _ = np.histogram(spans, bins=bins, density=True)
+                ax.plot(centres, density, style, label=f"Gamma = {gamma:g}")
+        ax.plot(centres, span_density(s_size, bins, samples=100_000), "-", color="k", lw=1, label="model")
+        ax.set_title(f"s = {s_size}"), ax.set_xlabel("span (d)")
+    axes[0].set_ylabel("density"), axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    paths.append(out / "fig6_spans.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    # Fig. 7: n(s) from the dynamic supports and both static criteria, high Gamma (low in an inset).
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for gamma, target in zip(gammas[::-1], (ax, ax.inset_axes([0.55, 0.55, 0.4, 0.38]))):
+        for criterion, marker in (("dynamic", "o"), ("random", "^"), ("lowest", "v")):
+            mean, _ = _n_of_s(arches, _configs_at(taps, gamma), n, criterion)
+            s = np.nonzero(mean > 0)[0]
+            s = s[s >= 2]
+            target.plot(s, mean[s], marker, ms=4 if target is ax else 2, label=criterion)
+        target.set_yscale("log")
+        target.set_title(f"Gamma = {gamma:g}", fontsize=8 if target is not ax else 10)
+    ax.set_xlabel("s"), ax.set_ylabel("n(s)"), ax.legend(loc="lower left", fontsize=7)
+    fig.tight_layout()
+    paths.append(out / "fig7_static_criteria.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    # Fig. 2: a low- and a high-Gamma configuration with the arch links drawn.
+    fig, axes = plt.subplots(1, max(1, len(gammas)), figsize=(5 * max(1, len(gammas)), 8), squeeze=False)
+    for gamma, ax in zip(gammas, axes[0]):
+        config = _configs_at(taps, gamma).iloc[-1]
+        disks = particles[(particles["run"] == config["run"]) & (particles["bed"] == config["bed"])
+                          & (particles["tap"] == config["tap"])]
+        x, y = disks["x"].to_numpy(), disks["y"].to_numpy()
+        for xi, yi, in_arch in zip(x, y, disks["arch"].to_numpy() >= 0):
+            ax.add_patch(plt.Circle((xi, yi), 0.5, fill=False, lw=0.4, color="0.3" if not in_arch else "tab:red"))
+        for members in arches[(arches["criterion"] == "dynamic") & (arches["run"] == config["run"])
+                              & (arches["bed"] == config["bed"]) & (arches["tap"] == config["tap"])]["members"]:
+            ax.plot(x[list(members)], y[list(members)], "-", color="tab:blue", lw=1.5)
+        ax.set_xlim(0, width), ax.set_ylim(0, y.max() + 1), ax.set_aspect("equal")
+        ax.set_title(f"Gamma = {gamma:g} (bed {config['bed']}, tap {config['tap']})")
+    fig.tight_layout()
+    paths.insert(0, out / "fig2_snapshots.png")
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+
+    for gamma in gammas:
+        at = _configs_at(taps, gamma)
+        lines.append(f"- Gamma {gamma:g} ({len(at)} configurations): phi {at['phi'].mean():.4f}, z {at['z'].mean():.3f}, "
+                     f"z_support {at['z_support'].mean():.3f}, arches per disk {at['arches_per_disk'].mean():.4f}")
+    lines.append("")
+    lines += [f"![{p.stem}](figures/{p.name})" for p in paths]
+    (folder / "report.md").write_text("\n".join(lines) + "\n")
+    return paths + [folder / "report.md"]
