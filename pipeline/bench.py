@@ -177,12 +177,19 @@ def bench_taps(scene: Scene, quick: bool) -> None:
                         gamma_max=4.5 if quick else 6.0, cycles=1, constant_gammas=())
     experiment = Experiment(scene, protocol, "bench")
     walls, outcomes = {}, {}
+    from pipeline.tables import recording_tables
+
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, 2):
             t0 = time.perf_counter()
             outcomes[workers] = run_experiment(experiment, Path(tmp) / f"w{workers}", workers=workers,
                                                report=lambda line: None)
             walls[workers] = time.perf_counter() - t0
+        table_rates = []
+        for static in (False, True):
+            t0 = time.perf_counter()
+            tables = recording_tables(Path(tmp) / "w1", static=static)
+            table_rates.append(len(tables["taps"]) / (time.perf_counter() - t0))
     saved = [entry for o in outcomes[1] for entry in o.saved]
     taps = [e for e in saved if e.phase != "deposit"]
     n_saved = len(saved)
@@ -191,6 +198,8 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     for workers, wall in walls.items():
         print(f"  {workers} worker(s): {wall:.0f} s, {n_saved / wall * 3600:,.0f} saved configurations per hour")
     print(f"  two workers against one: {walls[1] / walls[2]:.2f}x")
+    print(f"  replay to tables of this annealing recording: {table_rates[0]:.1f} saved configurations/s, "
+          f"{table_rates[1]:.1f} with the static criteria")
     print("  | Gamma | phase | mean steps per tap | mean seconds per tap (1 worker) |")
     print("  |---|---|---|---|")
     rows = {}

@@ -56,6 +56,14 @@ def test_readable_by_pandas_and_datasets_and_rerun_replaces(written):
     assert len(pd.read_parquet(paths["taps"])) == 4  # replaced, not appended
 
 
+def test_duckdb_reads_the_tables(written):
+    duckdb = pytest.importorskip("duckdb")
+    folder, _ = written
+    glob = str(folder / "tables" / "arches.parquet")
+    rows = duckdb.sql(f"SELECT criterion, count(*) AS n FROM read_parquet('{glob}') GROUP BY ALL ORDER BY criterion").fetchall()
+    assert [r[0] for r in rows] == ["dynamic", "lowest", "random"] and all(r[1] > 0 for r in rows)
+
+
 def test_arches_table_matches_particles_and_spans(written):
     _, paths = written
     arches = pd.read_parquet(paths["arches"])
