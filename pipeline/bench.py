@@ -63,6 +63,9 @@ def run_benchmarks(quick: bool = False, skins=None, only: str | None = None) -> 
     if only in (None, "taps"):
         print()
         bench_taps(scene, quick)
+    if only in (None, "view"):
+        print()
+        bench_view(quick)
     return 0
 
 
@@ -231,3 +234,27 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     print(f"  projected `paper` preset ({len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x "
           f"{paper.constant_taps} constant taps): {one_worker / 3600:.2f} h on one worker, "
           f"{finish / 3600:.2f} h on two")
+
+
+def bench_view(quick: bool) -> None:
+    """Seconds to convert long logs to .rrd, and .rrd bytes per tap (64-disk beds, Gamma 1)."""
+    import tempfile
+    from pathlib import Path
+
+    from pipeline.record import record_bed
+    from pipeline.rerun_view import write_rrd
+
+    scene = Scene(n_particles=64, box_width=8.0, fill_height=20.0)
+    sizes = (20,) if quick else (100, 1000)
+    print(f"view: .rrd from logs of a 64-disk bed tapped at Gamma 1 (recording them is not timed)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for taps in sizes:
+            log = Path(tmp) / f"taps-{taps}" / "bed-000.mcap"
+            log.parent.mkdir()
+            record_bed(scene, log, gammas=(1.0,) * taps)
+            t0 = time.perf_counter()
+            info = write_rrd(log, log.with_suffix(".rrd"))
+            wall = time.perf_counter() - t0
+            size = info["path"].stat().st_size
+            print(f"  {taps + 1} saved configurations: {wall:.2f} s to convert, "
+                  f"{size / 1024:,.0f} KiB ({size / (taps + 1) / 1024:.1f} KiB per configuration)", flush=True)

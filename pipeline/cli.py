@@ -192,6 +192,36 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_view(args) -> int:
+    import shutil
+    import subprocess
+    import time
+    from pathlib import Path
+
+    from pipeline.rerun_view import parse_taps, write_rrd
+
+    source = Path(args.path)
+    try:
+        parse_taps(args.taps)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    default = (source / f"{source.name}.rrd") if source.is_dir() else source.with_suffix(".rrd")
+    out = Path(args.out) if args.out else default
+    if out.exists() and not args.force:
+        raise UsageError(f"{out} exists; use --force to replace it")
+    t0 = time.perf_counter()
+    info = write_rrd(source, out, taps=args.taps, supports=args.supports)
+    print(f"arches view: {info['beds']} bed(s), {info['frames']} frames -> {out} "
+          f"({out.stat().st_size / 1024:,.0f} KiB, {time.perf_counter() - t0:.1f} s)")
+    local = Path(sys.executable).parent / "rerun"  # the viewer ships in the rerun-sdk wheel
+    viewer = str(local) if local.exists() else shutil.which("rerun")
+    if args.spawn and viewer:
+        subprocess.Popen([viewer, str(out)])
+    else:
+        print(f"open it with: rerun {out}" + ("" if viewer else "  (the viewer comes with pip install rerun-sdk)"))
+    return 0
+
+
 def cmd_bench(args) -> int:
     from pipeline.bench import run_benchmarks
 
@@ -234,6 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.set_defaults(func=cmd_replay)
+    view = sub.add_parser("view", help="a Rerun recording (.rrd) of a recording or log")
+    view.add_argument("path", help="recording folder or .mcap log")
+    view.add_argument("--taps", help="A:B, the saved configurations from tap A up to (not including) B")
+    view.add_argument("--out", help="the .rrd file (default: RECORDING/NAME.rrd or LOG.rrd)")
+    view.add_argument("--supports", action="store_true", help="also draw each disk's support links as arrows")
+    view.add_argument("--spawn", action="store_true", help="open the viewer when one is installed")
+    view.add_argument("--force", action="store_true", help="replace an existing .rrd")
+    view.set_defaults(func=cmd_view)
     report = sub.add_parser("report", help="the paper's figures and report.md from a recording's tables")
     report.add_argument("path", help="recording folder (after arches replay)")
     report.set_defaults(func=cmd_report)
@@ -252,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
     bench.add_argument("--quick", action="store_true", help="short runs (for a smoke check)")
     bench.add_argument("--skins", type=float, nargs="*", help="Verlet skins to compare (in d)")
-    bench.add_argument("--only", choices=["sim", "log", "taps"], help="run one group of benchmarks")
+    bench.add_argument("--only", choices=["sim", "log", "taps", "view"], help="run one group of benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -55,9 +55,13 @@ def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
 
     from pipeline.report import make_report
 
+    from pipeline.rerun_view import write_rrd
+
     paths = write_tables(out, recording_tables(out))
     figures = make_report(out)
+    rrd = write_rrd(out, out / f"{out.name}.rrd")["path"]
     say(f"outputs: {out}/manifest.json, {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them),")
     say(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())}),")
-    say(f"         {out}/figures/ ({len(figures) - 1} figures) and {figures[-1]}")
+    say(f"         {out}/figures/ ({len(figures) - 1} figures) and {figures[-1]},")
+    say(f"         {rrd} (Rerun recording: `rerun {rrd}`)")
     return 0 if ok and not failed else 1

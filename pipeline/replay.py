@@ -53,10 +53,12 @@ class ReplayResult:
     taps: list[ReplayedTap] = field(default_factory=list)
     truncated: bool = False
     events: int = 0
+    n_taps: int = 0
+    all_ok: bool = True
 
     @property
     def ok(self) -> bool:
-        return all(t.digest_ok for t in self.taps)
+        return self.all_ok
 
 
 def _contact_events(m: dict) -> np.ndarray:
@@ -79,9 +81,12 @@ def _state_of_checkpoint(n: int, value: dict) -> TrackerState:
 
 
 def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = None,
-               keep_frames: bool = False) -> ReplayResult:
+               keep_frames: bool = False, on_frame: Callable[[dict, TrackerState], None] | None = None,
+               keep_taps: bool = True) -> ReplayResult:
     """Fold every event of the log; at each settled (or unsettled) tap compare digests.
 
+    on_tap sees each saved configuration as it is reached, on_frame every logged frame with
+    the state of that very step; with keep_taps False nothing is retained (long logs).
     A log cut short replays up to its last complete tap (result.truncated says it was cut).
     Raises LogError for unreadable or inconsistent logs.
     """
@@ -91,17 +96,24 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
     # A bed that starts from another bed's configuration (a constant-Gamma run) takes its
     # first state from its first checkpoint; every other bed starts empty.
     state = None if reader.run.get("start") else TrackerState.initial(n)
-    pending = pending_frame = None
+    pending = pending_frame = last = None
+    folded_before = 0  # events folded up to the previous saved configuration
     empty_c, empty_s = EventBatch.empty()
 
     def saved(value):
+        nonlocal folded_before, last
         tap = ReplayedTap(tap=value["tap"], phase=value["phase"], gamma=value["gamma"],
                           settled=value["event"] == "settled", step=value["step"],
                           digest_ok=state.digest() == value.get("digest"), state=state,
-                          events=result.events - sum(t.events for t in result.taps),
+                          events=result.events - folded_before,
                           branch=value.get("branch") or _BRANCH_OF_PHASE.get(value["phase"], ""),
                           cycle=value.get("cycle", 0), info=value)
-        result.taps.append(tap)
+        folded_before = result.events
+        result.n_taps += 1
+        result.all_ok &= tap.digest_ok
+        last = tap
+        if keep_taps:
+            result.taps.append(tap)
         if on_tap is not None:
             on_tap(tap)
 
@@ -117,7 +129,9 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
                     if pending is not None:
                         saved(pending)
                         if keep_frames and pending_frame is not None:
-                            result.taps[-1].frame = pending_frame
+                            last.frame = pending_frame
+                    if on_frame is not None and pending_frame is not None:
+                        on_frame(pending_frame, state)
                 continue
             if topic == S.CONTACT:
                 state = reduce(state, EventBatch(_contact_events(value), empty_s))
@@ -127,9 +141,11 @@ def replay_log(path: str | Path, on_tap: Callable[[ReplayedTap], None] | None = 
                 result.events += len(value["step"])
             elif topic == S.TAPS and value.get("event") in ("settled", "unsettled"):
                 saved(value)
-            elif (topic == S.FRAMES and keep_frames and result.taps and value["tap"] == result.taps[-1].tap
-                  and value["step"] == result.taps[-1].step):
-                result.taps[-1].frame = value  # the settled frame follows its /taps message
+            elif topic == S.FRAMES:
+                if keep_frames and last is not None and value["tap"] == last.tap and value["step"] == last.step:
+                    last.frame = value  # the settled frame follows its /taps message
+                if on_frame is not None:
+                    on_frame(value, state)
     except ReplayError as exc:
         raise LogError(f"{path}: {exc}") from None
     except (KeyError, TypeError) as exc:
