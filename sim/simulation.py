@@ -66,6 +66,7 @@ class Simulation:
         self._wall_touch = np.zeros((n, kernel.WALLS), np.uint8)
         self._n_left = np.full(n, UNDEFINED, np.int64)
         self._n_right = np.full(n, UNDEFINED, np.int64)
+        self._n_touch = np.zeros(n, np.int64)
         self._alloc_pairs(PAIRS_PER_DISK * n)
         self._ref_pos = np.zeros((n, 2))
         self._motion = box.AT_REST.copy()
@@ -285,7 +286,8 @@ class Simulation:
                 self._nbr_touch, self._scr_start, self._scr_j, self._scr_zeta, self._scr_touch,
                 self._ref_pos, self._full_start, self._full_j, self._n_left, self._n_right,
                 self._p, self._motion, self._clock, self._counters, settle,
-                self.track_supports, self.record_events, self._events, self._sup_events, left, self._error)
+                self.track_supports, self.record_events, self._events, self._sup_events, left, self._error,
+                self._n_touch)
             left -= done
             if n_ev or n_sup:
                 self._deliver(EventBatch(contact_batch(self._events[:n_ev].copy()),

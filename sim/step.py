@@ -52,9 +52,11 @@ def _wall_geometry(w, x, y, box_y, width, radius):
 @helper
 def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                    nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v,
-                   advance, record, step, events, n_ev, error):
+                   advance, record, step, events, n_ev, error, n_touch):
     """Gravity plus every contact force and torque; returns (status, event count).
 
+    n_touch receives each disk's number of contacts (walls included), which lets the support
+    protocol skip disks that touch nothing.
     With advance the tangential springs integrate one step and touching flags (hence events)
     are updated; without it the forces of the current state are evaluated and nothing changes.
     """
@@ -70,6 +72,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
         force[i, 0] = gx
         force[i, 1] = gy
         torque[i] = 0.0
+        n_touch[i] = 0
     for i in range(n):
         xi = pos[i, 0]
         yi = pos[i, 1]
@@ -113,6 +116,8 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                 force[j, 0] -= fx
                 force[j, 1] -= fy
                 torque[j] -= radius * f_t
+                n_touch[i] += 1
+                n_touch[j] += 1
             elif advance and nbr_touch[k] != 0:
                 nbr_touch[k] = 0
                 nbr_zeta[k] = 0.0
@@ -140,6 +145,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                 fxi += f_n * nx - f_t * ny
                 fyi += f_n * ny + f_t * nx
                 ti -= radius * f_t
+                n_touch[i] += 1
             elif advance and wall_touch[i, w] != 0:
                 wall_touch[i, w] = 0
                 wall_zeta[i, w] = 0.0
@@ -155,7 +161,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
 def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
               nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
               ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
-              track, record, events, sup_events, n_steps, error):
+              track, record, events, sup_events, n_steps, error, n_touch):
     """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
 
     With track, the support protocol runs after every step (sim.supports). With settle[0] > 0
@@ -201,7 +207,7 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
         if counters[FORCES_VALID] == 0:
             compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                            nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
-                           False, False, counters[STEP], events, n_ev, error)
+                           False, False, counters[STEP], events, n_ev, error, n_touch)
             counters[FORCES_VALID] = 1
         moved2 = 0.0
         for i in range(n):
@@ -222,7 +228,7 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
         status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                                       nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
                                       clock[BOX_Y], box_v_half, True, record, step,
-                                      events, n_ev, error)
+                                      events, n_ev, error, n_touch)
         counters[STEP] = step
         if status != DONE:
             return status, s + 1, n_ev, n_sup
@@ -243,7 +249,7 @@ def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
         if track:
             n_sup, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j,
                                                     clock[BOX_Y], clock[BOX_V], radius, width,
-                                                    step, record, sup_events, n_sup)
+                                                    step, record, sup_events, n_sup, n_touch)
             counters[STUCK] += stuck
             if changed > 0 or box_is_moving(motion, clock[TIME]) or 0.5 * kinetic > ke_limit:
                 counters[UNCHANGED] = 0

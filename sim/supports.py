@@ -214,9 +214,11 @@ def _emit(events, n_ev, step, i, side, old, new):
 
 @helper
 def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v, radius, width,
-                    step, record, events, n_ev):
+                    step, record, events, n_ev, n_touch):
     """Apply the protocol to every disk until nothing changes; write one event per changed side.
 
+    n_touch holds each disk's number of contacts: a disk in the air (case e) that touches
+    nothing cannot find a support, so it is skipped without looking at its neighbours.
     Returns (events written so far, disks changed, disks that hit MAX_PASSES).
     """
     changed = 0
@@ -243,6 +245,8 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
             if in_contact & sides & above:
                 continue
         elif old_l == WALL and old_r == WALL and radius - (yi - box_y) > 0.0:
+            continue
+        elif old_l == UNDEFINED and old_r == UNDEFINED and n_touch[i] == 0:
             continue
         left = old_l
         right = old_r

@@ -189,14 +189,20 @@ def test_fixed_point_within_one_step_with_events():
     full_j = np.zeros(4, np.int64)
     full_rows(4, nbr_start, nbr_j, full_start, full_j)
     events = np.zeros((16, 5), np.int64)
+    touching = np.ones(4, np.int64)  # every disk touches something (disk 3 the base)
     n_ev, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5,
-                                           WIDTH, 7, True, events, 0)
+                                           WIDTH, 7, True, events, 0, touching)
     assert (n_left[0], n_right[0]) == (1, 2)
     assert changed == 1 and stuck == 0 and n_ev == 2
     assert events[:2].tolist() == [[7, 0, SIDE_LEFT, U, 1], [7, 0, SIDE_RIGHT, U, 2]]
     # A second application changes nothing: the fixed point was reached inside the step.
     assert update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, WIDTH, 8,
-                           True, events, 0) == (0, 0, 0)
+                           True, events, 0, touching) == (0, 0, 0)
+    # A disk in the air that touches nothing is skipped: nothing to find, nothing changes.
+    n_left[0] = n_right[0] = U
+    touching[0] = 0
+    assert update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, WIDTH, 9,
+                           True, events, 0, touching) == (0, 0, 0)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -211,7 +217,7 @@ def test_protocol_is_deterministic_and_iteration_settles(seed):
         n_right = n_left.copy()
         events = np.zeros((200, 5), np.int64)
         _, _, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, 4.0, 1,
-                                      True, events, 0)
+                                      True, events, 0, np.ones(30, np.int64))
         assert stuck == 0
         out.append((n_left.copy(), n_right.copy()))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
