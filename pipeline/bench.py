@@ -154,7 +154,11 @@ def bench_logging(scene: Scene, quick: bool) -> None:
     print(f"logging: deposit + 1 tap at Gamma 1 ({steps:,} steps), {rounds} interleaved rounds:")
     print(f"  unlogged {plain:.2f} s (runs: {', '.join(f'{t:.2f}' for t in plain_s)})")
     print(f"  logged   {logged:.2f} s (runs: {', '.join(f'{t:.2f}' for t in logged_s)}), every topic on")
-    print(f"  overhead of logging, fastest against fastest: {100 * (logged / plain - 1):+.1f}%")
+    ratios = sorted(b / a for a, b in zip(plain_s, logged_s))
+    # Each round runs both back to back, so the machine's slow spells hit a pair alike: the
+    # median of the paired ratios is the robust figure, fastest against fastest the optimistic one.
+    print(f"  overhead of logging: median of the paired rounds {100 * (ratios[len(ratios) // 2] - 1):+.1f}%, "
+          f"fastest against fastest {100 * (logged / plain - 1):+.1f}%")
     deposit, tap = result.taps
     print(f"  events: deposit {deposit.events:,}, tap {tap.events:,}; log {size / 1024:,.0f} KiB: deposit "
           f"{saved[0].log_offset / 1024:,.0f} KiB, tap {(saved[1].log_offset - saved[0].log_offset) / 1024:,.0f} KiB")

@@ -25,7 +25,7 @@ POLL_SECONDS = 0.5
 
 
 class ExperimentError(RuntimeError):
-    """Some beds did not finish; the message names them (one line)."""
+    """An experiment that cannot be run as asked (executor, scheduler); one line."""
 
 
 def bed_tasks(experiment: Experiment, folder: Path) -> list[BedTask]:
@@ -58,7 +58,6 @@ def experiment_of_manifest(folder: Path) -> Experiment:
     data = {k: manifest[k] for k in ("name", "scene", "protocol") if k in manifest}
     if "scene" not in data or "protocol" not in data:
         raise recording.RecordingError(f"{folder / recording.MANIFEST} does not describe an experiment")
-    data["protocol"] = {k: v for k, v in data["protocol"].items()}
     return experiment_from_dict(data, str(folder / recording.MANIFEST), data.get("name", folder.name))
 
 

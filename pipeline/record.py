@@ -153,6 +153,12 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
     resumed = _resume_prefix(task) if task.resume else None
     saved: list[SavedTap] = []
     t_start = time.perf_counter()
+    start_state = None
+    if resumed is None and task.parent_log is not None:
+        try:
+            start_state = _checkpoint_of(Path(task.parent_log), task.parent_tap)
+        except LogError as exc:
+            return BedOutcome(task.bed, f"failed: cannot start from its parent: {exc}", 0)
     if resumed is not None:
         writer, state, first = resumed
     else:
@@ -163,8 +169,7 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
         if state is not None:
             sim = Simulation.from_checkpoint(scene, state, event_sink=sink)
         elif task.parent_log is not None:
-            sim = Simulation.from_checkpoint(scene, _checkpoint_of(Path(task.parent_log), task.parent_tap),
-                                             event_sink=sink)
+            sim = Simulation.from_checkpoint(scene, start_state, event_sink=sink)
             sim.reset_clock()  # a new bed: its own step count and clock start at zero
         else:
             sim = Simulation.random(scene, event_sink=sink)

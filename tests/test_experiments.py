@@ -173,3 +173,22 @@ def test_a_blow_up_stops_one_bed_and_the_others_finish(tmp_path, monkeypatch):
     assert "overlaps" in outcomes[1].status and any("bed 1 stopped" in line for line in lines)
     replay_log(tmp_path / "bed-001.mcap")  # the failed bed's log is still readable
     assert replay_log(tmp_path / "bed-002.mcap").ok
+
+
+def test_a_constant_run_whose_parent_failed_is_reported_not_raised(tmp_path, monkeypatch):
+    soft = SCENE.replace(k_n=5.0, max_overlap=0.2)
+    real = E.bed_tasks
+
+    def first_bed_soft(experiment, folder):
+        from dataclasses import replace
+        tasks = real(experiment, folder)
+        tasks[0] = replace(tasks[0], scene=soft.replace(seed=tasks[0].scene.seed))
+        return tasks
+
+    monkeypatch.setattr(E, "bed_tasks", first_bed_soft)
+    experiment = Experiment(SCENE, Protocol(beds=2, delta_gamma=1.0, gamma_max=1.0, constant_gammas=(1.0,),
+                                            constant_taps=1), "orphan")
+    outcomes = E.run_experiment(experiment, tmp_path, workers=1, report=lambda line: None)
+    status = {o.bed: o.status for o in outcomes}
+    assert status[1] == status[3] == "complete"
+    assert "overlaps" in status[0] and "cannot start from its parent" in status[2]
