@@ -155,17 +155,23 @@ def test_killed_runs_resume_to_the_uninterrupted_result(tmp_path):
     assert _replayed(out) == expected
 
 
-def test_a_blow_up_stops_one_bed_and_the_others_finish(tmp_path, monkeypatch):
-    soft = SCENE.replace(k_n=5.0, max_overlap=0.2)  # impacts sink far deeper than 0.2 d
+def _soften_bed(monkeypatch, index: int) -> None:
+    """Make one bed of every experiment blow up: springs so soft that impacts sink 0.2 d deep."""
+    from dataclasses import replace
+
+    soft = SCENE.replace(k_n=5.0, max_overlap=0.2)
     real = E.bed_tasks
 
-    def tasks_with_a_bad_bed(experiment, folder):
-        tasks = real(experiment, folder)
-        from dataclasses import replace
-        tasks[1] = replace(tasks[1], scene=soft.replace(seed=tasks[1].scene.seed))
-        return tasks
+    def tasks(experiment, folder):
+        out = real(experiment, folder)
+        out[index] = replace(out[index], scene=soft.replace(seed=out[index].scene.seed))
+        return out
 
-    monkeypatch.setattr(E, "bed_tasks", tasks_with_a_bad_bed)
+    monkeypatch.setattr(E, "bed_tasks", tasks)
+
+
+def test_a_blow_up_stops_one_bed_and_the_others_finish(tmp_path, monkeypatch):
+    _soften_bed(monkeypatch, 1)
     experiment = Experiment(SCENE, Protocol(kind="deposit", beds=3, constant_gammas=()), "blow")
     lines = []
     outcomes = E.run_experiment(experiment, tmp_path, workers=1, report=lines.append)
@@ -176,16 +182,7 @@ def test_a_blow_up_stops_one_bed_and_the_others_finish(tmp_path, monkeypatch):
 
 
 def test_a_constant_run_whose_parent_failed_is_reported_not_raised(tmp_path, monkeypatch):
-    soft = SCENE.replace(k_n=5.0, max_overlap=0.2)
-    real = E.bed_tasks
-
-    def first_bed_soft(experiment, folder):
-        from dataclasses import replace
-        tasks = real(experiment, folder)
-        tasks[0] = replace(tasks[0], scene=soft.replace(seed=tasks[0].scene.seed))
-        return tasks
-
-    monkeypatch.setattr(E, "bed_tasks", first_bed_soft)
+    _soften_bed(monkeypatch, 0)
     experiment = Experiment(SCENE, Protocol(beds=2, delta_gamma=1.0, gamma_max=1.0, constant_gammas=(1.0,),
                                             constant_taps=1), "orphan")
     outcomes = E.run_experiment(experiment, tmp_path, workers=1, report=lambda line: None)
