@@ -250,7 +250,7 @@ def bench_view(quick: bool) -> None:
 
     scene = Scene(n_particles=64, box_width=8.0, fill_height=20.0)
     sizes = (20,) if quick else (100, 1000)
-    print(f"view: .rrd from logs of a 64-disk bed tapped at Gamma 1 (recording them is not timed)")
+    print("view: .rrd from logs of a 64-disk bed tapped at Gamma 1 (recording them is not timed)")
     with tempfile.TemporaryDirectory() as tmp:
         for taps in sizes:
             log = Path(tmp) / f"taps-{taps}" / "bed-000.mcap"

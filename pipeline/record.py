@@ -88,7 +88,7 @@ class BedOutcome:
 
 
 def configuration_digest(sim: Simulation) -> tuple[str, np.ndarray]:
-    """The digest of the simulator's own supports and contacts, and the contact keys."""
+    """The digest of the simulator's own supports and contacts, and its contact table."""
     c = sim.contacts()
     keys = contact_set(sim.scene.n_particles, c["i"], c["j"])
     return digest(sim.n_left, sim.n_right, keys), c
@@ -132,7 +132,7 @@ def _resume_prefix(task: BedTask):
     last = reader.decode(S.CHECKPOINT, raw[ends[-1]][2])
     tmp = log.with_suffix(".resume.mcap")
     writer = LogWriter(tmp, None)
-    for k, (topic, ns, data) in enumerate(raw[:ends[-1] + 1]):
+    for topic, ns, data in raw[:ends[-1] + 1]:
         writer.copy(topic, ns, data)
         if topic == S.CHECKPOINT:
             writer.end_tap()  # the same chunk boundaries as the original

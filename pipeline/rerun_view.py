@@ -63,10 +63,9 @@ class _Batch:
         self.tap, self.time, self.pos, self.cls, self.strips, self.n_strips = [], [], [], [], [], []
         self.box, self.undef, self.n_undef, self.arrows, self.n_arrows = [], [], [], [], []
 
-    def add(self, tap: int, frame: dict, state) -> None:
+    def add(self, tap: int, frame: dict, state, arch_list) -> None:
         n = len(frame["x"])
         pos = np.column_stack([frame["x"], frame["y"]]).astype(np.float32)  # lab frame: the box moves
-        arch_list = A.arches(state.n_left, state.n_right)
         self.tap.append(tap)
         self.time.append(frame["time"])
         self.pos.append(pos)
@@ -114,6 +113,56 @@ class _Batch:
         self.clear()
 
 
+def _write_bed(rr, rec, log: Path, prefix: str, first: int, stop: int | None, supports: bool) -> int:
+    """Stream one bed's log into the recording; returns the number of frames sent."""
+    scene = LogReader(log).run["scene"]
+    width, radius = float(scene["box_width"]), 0.5 * float(scene["diameter"])
+    rec.log(prefix, rr.AnnotationContext([rr.AnnotationInfo(id=i, label=label, color=color)
+                                          for i, label, color in CLASSES]), static=True)
+    rec.log(f"{prefix}/undefined", rr.Points2D.from_fields(colors=[(255, 0, 255)]), static=True)
+    metrics = {m: [] for m in METRICS}
+    metric_taps: list[int] = []
+    pending = []  # the saved configuration whose settled frame comes next
+    batch = _Batch(rec, prefix, width, radius, supports)
+    sent = 0
+
+    def selected(tap: int) -> bool:
+        return first <= tap and (stop is None or tap < stop)
+
+    def on_tap(t):
+        if selected(t.tap):
+            pending[:] = [t]
+
+    def on_frame(frame, state):
+        nonlocal sent
+        tap = int(frame["tap"])
+        if not selected(tap):
+            return
+        arch_list = A.arches(state.n_left, state.n_right)
+        if pending and pending[0].tap == tap and pending[0].step == frame["step"]:
+            t = pending.pop()
+            n = len(state.n_left)
+            metric_taps.append(tap)
+            metrics["phi"].append(packing_fraction(np.column_stack([frame["x"], frame["y"]]), width, 2 * radius))
+            metrics["z"].append(float(per_disk_counts(n, state.contacts).sum() / n))
+            metrics["z_support"].append(z_support(state.n_left, state.n_right,
+                                                  len(A.mutual_pairs(state.n_left, state.n_right))))
+            metrics["arches_per_disk"].append(len(arch_list) / n)
+            metrics["gamma"].append(t.gamma)
+        batch.add(tap, frame, state, arch_list)
+        sent += 1
+
+    replay_log(log, on_tap=on_tap, on_frame=on_frame, keep_taps=False)
+    batch.flush()
+    name = prefix.strip("/")
+    for metric, values in metrics.items():
+        if metric_taps:
+            rec.log(f"/metrics/{name}/{metric}", rr.SeriesLines(names=f"{name} {metric}"), static=True)
+            rec.send_columns(f"/metrics/{name}/{metric}", indexes=[rr.TimeColumn("tap", sequence=metric_taps)],
+                             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
+    return sent
+
+
 def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool = False) -> dict:
     """Write the .rrd for a recording folder or one log; returns counts for the caller."""
     import rerun as rr
@@ -133,60 +182,7 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
         rrb.TimePanel(timeline="tap"), collapse_panels=True)
     out.parent.mkdir(parents=True, exist_ok=True)
     rec.save(str(out), default_blueprint=blueprint)
-    frames = 0
-    for log, prefix in zip(logs, prefixes):
-        scene = LogReader(log).run["scene"]
-        width, radius = float(scene["box_width"]), 0.5 * float(scene["diameter"])
-        rec.log(prefix, rr.AnnotationContext([rr.AnnotationInfo(id=i, label=label, color=color)
-                                              for i, label, color in CLASSES]), static=True)
-        rec.log(f"{prefix}/undefined", rr.Points2D.from_fields(colors=[(255, 0, 255)]), static=True)
-        metrics = {m: [] for m in METRICS}
-        metric_taps = []
-        counters = {"frames": 0}
-
-        pending = []  # the saved configuration whose frame comes next
-
-        def on_tap(t):
-            if first <= t.tap and (stop is None or t.tap < stop):
-                pending[:] = [t]
-
-        def add_metrics(t, frame):
-            s = t.state
-            n = len(s.n_left)
-            arch_list = A.arches(s.n_left, s.n_right)
-            metric_taps.append(t.tap)
-            positions = np.column_stack([frame["x"], frame["y"]])
-            metrics["phi"].append(packing_fraction(positions, width, 2 * radius))
-            metrics["z"].append(float(per_disk_counts(n, s.contacts).sum() / n))
-            metrics["z_support"].append(z_support(s.n_left, s.n_right, len(A.mutual_pairs(s.n_left, s.n_right))))
-            metrics["arches_per_disk"].append(len(arch_list) / n)
-            metrics["gamma"].append(t.gamma)
-
-        batch = None
-
-        def on_frame(frame, state):
-            nonlocal batch
-            tap = int(frame["tap"])
-            if tap < first or (stop is not None and tap >= stop):
-                return
-            if pending and pending[0].tap == tap and pending[0].step == frame["step"]:
-                add_metrics(pending.pop(), frame)  # the settled frame of a saved configuration
-            if batch is None:
-                batch = _Batch(rec, prefix, width, radius, supports)
-            batch.add(tap, frame, state)
-            counters["frames"] += 1
-
-        replay_log(log, on_tap=on_tap, on_frame=on_frame, keep_taps=False)
-        if batch is not None:
-            batch.flush()
-        frames += counters["frames"]
-        for metric, values in metrics.items():
-            if metric_taps:
-                rec.log(f"/metrics/{prefix.strip('/')}/{metric}", rr.SeriesLines(names=f"{prefix.strip('/')} {metric}"),
-                        static=True)
-                rec.send_columns(f"/metrics/{prefix.strip('/')}/{metric}",
-                                 indexes=[rr.TimeColumn("tap", sequence=metric_taps)],
-                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
+    frames = sum(_write_bed(rr, rec, log, prefix, first, stop, supports) for log, prefix in zip(logs, prefixes))
     rec.flush()
     rec.disconnect()
     return {"beds": len(logs), "frames": frames, "path": out}

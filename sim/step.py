@@ -17,7 +17,7 @@ from sim.forces import contact_force
 from sim.neighbours import build_pairs
 from sim.params import DT, G_X, G_Y, INERTIA, MASS, MAX_OVERLAP, RADIUS, SKIN, WIDTH
 from sim.supports import full_rows, update_supports
-from tracker.events import BASE, CLOSE, LEFT_WALL, OPEN, RIGHT_WALL
+from tracker.events import CLOSE, OPEN
 
 # Kernel return codes; the Python driver turns the error ones into SimulationError messages.
 DONE, EVENTS_FULL, GROW_PAIRS, SETTLED, ERR_OVERLAP, ERR_NONFINITE = range(6)
@@ -27,7 +27,6 @@ N_COUNTERS = 6
 # Slots of the float64 clock array.
 TIME, BOX_Y, BOX_V = range(3)
 WALLS = 3  # base, left wall, right wall: columns of wall_zeta / wall_touch
-WALL_CODE = (BASE, LEFT_WALL, RIGHT_WALL)
 
 
 @helper

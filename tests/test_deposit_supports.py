@@ -8,7 +8,7 @@ from tracker import arches as A
 from tracker.contacts import key_pairs
 from tracker.events import BASE, LEFT_WALL, RIGHT_WALL, UNDEFINED, WALL
 from tracker.measures import undefined_slots, z_support, z_support_eq1
-from tracker.static import above_chord, stabilizing_pairs
+from tracker.static import above_chord, partners_of, stabilizing_pairs
 
 import sim
 
@@ -23,16 +23,6 @@ def settled(reference_log):
     return result
 
 
-def _partners(state, n):
-    i, j = key_pairs(n, state.contacts)
-    partners = [[] for _ in range(n)]
-    for a, b in zip(i.tolist(), j.tolist()):
-        partners[a].append(b)
-        if b >= 0:
-            partners[b].append(a)
-    return partners
-
-
 def test_every_support_is_a_touching_contact_on_its_side_below_the_centre(settled):
     n, width = SCENE.n_particles, SCENE.box_width
     for tap in settled.taps:
@@ -42,7 +32,7 @@ def test_every_support_is_a_touching_contact_on_its_side_below_the_centre(settle
         contacts = set(zip(*(a.tolist() for a in key_pairs(n, state.contacts))))
         # The logged contact set is exactly the set of overlapping pairs in the saved frame.
         assert contacts == brute_force_contacts(pos, SCENE)
-        partners = _partners(state, n)
+        partners = partners_of(n, state.contacts)
         for i in range(n):
             left, right = int(state.n_left[i]), int(state.n_right[i])
             if left == WALL and right == WALL:
@@ -66,7 +56,7 @@ def test_partly_supported_disks_are_about_a_tenth_and_explained(settled):
     for tap in settled.taps:
         pos = np.column_stack([tap.frame["x"], tap.frame["y"]])
         state = tap.state
-        partners = _partners(state, n)
+        partners = partners_of(n, state.contacts)
         reasons = {"no valid pair": 0, "first support in no valid pair": 0, "no support, a pair exists": 0,
                    "first support in a valid pair": 0}
         for i in np.nonzero((state.n_left == UNDEFINED) | (state.n_right == UNDEFINED))[0]:

@@ -1,5 +1,4 @@
 """Logs replay to the simulator's own digests, survive truncation, and refuse what they are not."""
-import io
 import json
 import shutil
 import subprocess
