@@ -24,6 +24,8 @@ MAX_FILL_FRACTION = 0.5
 # below it the Verlet step stops following the spring at all.
 MIN_STEPS_PER_CONTACT = 10
 
+DASHPOT_VELOCITIES = ("predicted", "half_step")
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -40,6 +42,10 @@ class Scene:
     gamma_n: float = 300.0
     k_s: float | None = None  # None: the paper's (2/7) k_n
     gamma_s: float = 200.0
+    rotation: bool = True  # False: disks never spin (infinite moment of inertia)
+    # "predicted": dashpots see the velocity predicted at the step (second order, sim/step.py);
+    # "half_step": the half-step velocity, as LAMMPS (first order: -7% of e_n at dt = 1e-4).
+    dashpot_velocity: str = "predicted"
     dt: float = 1.0e-4
     fill_height: float = 100.0  # initial centres lie between the base and this height
     velocity_std: float = 1.0  # Gaussian initial velocities, per component, in sqrt(g d)
@@ -85,6 +91,11 @@ def _validate(scene: Scene) -> None:
     for name in _NON_NEGATIVE:
         if getattr(scene, name) < 0:
             raise ConfigError(f"scene.{name} must not be negative, got {getattr(scene, name)!r}")
+    if not isinstance(scene.rotation, bool):
+        raise ConfigError(f"scene.rotation must be true or false, got {scene.rotation!r}")
+    if scene.dashpot_velocity not in DASHPOT_VELOCITIES:
+        raise ConfigError(f"scene.dashpot_velocity must be one of {', '.join(map(repr, DASHPOT_VELOCITIES))}, "
+                          f"got {scene.dashpot_velocity!r}")
     for name in ("n_particles", "seed"):
         value = getattr(scene, name)
         if isinstance(value, bool) or not isinstance(value, int):

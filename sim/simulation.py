@@ -67,6 +67,8 @@ class Simulation:
         self._n_left = np.full(n, UNDEFINED, np.int64)
         self._n_right = np.full(n, UNDEFINED, np.int64)
         self._n_touch = np.zeros(n, np.int64)
+        self._vel_pred = np.zeros((n, 2))
+        self._omega_pred = np.zeros(n)
         self._alloc_pairs(PAIRS_PER_DISK * n)
         self._ref_pos = np.zeros((n, 2))
         self._motion = box.AT_REST.copy()
@@ -280,14 +282,14 @@ class Simulation:
         settle = np.array([float(settle_steps), float(ke_per_disk)])
         left = int(n_steps)
         while left > 0:
-            status, done, n_ev, n_sup = kernel.run_steps(
+            status, done, n_ev, n_sup = kernel.kernel_for(self._features())(
                 self._pos, self._vel, self._angle, self._omega, self._force, self._torque,
                 self._wall_zeta, self._wall_touch, self._nbr_start, self._nbr_j, self._nbr_zeta,
                 self._nbr_touch, self._scr_start, self._scr_j, self._scr_zeta, self._scr_touch,
                 self._ref_pos, self._full_start, self._full_j, self._n_left, self._n_right,
                 self._p, self._motion, self._clock, self._counters, settle,
-                self.track_supports, self.record_events, self._events, self._sup_events, left, self._error,
-                self._n_touch)
+                self._events, self._sup_events, left, self._error, self._n_touch,
+                self._vel_pred, self._omega_pred)
             left -= done
             if n_ev or n_sup:
                 self._deliver(EventBatch(contact_batch(self._events[:n_ev].copy()),
@@ -300,6 +302,13 @@ class Simulation:
             elif status not in (kernel.DONE, kernel.EVENTS_FULL):
                 raise SimulationError(self._error_message(status))
         return False
+
+    def _features(self) -> kernel.Features:
+        """The kernel variant this scene and run need: nothing it does not use is compiled in."""
+        s = self.scene
+        return kernel.Features(friction=s.mu > 0.0, rotation=s.rotation,
+                               supports=self.track_supports, events=self.record_events,
+                               predict=s.dashpot_velocity == "predicted")
 
     def _deliver(self, batch: EventBatch) -> None:
         if self._sink is not None:

@@ -2,12 +2,16 @@
 
 One call advances many steps without returning to Python. Each step: half kick with the
 forces of the previous step, drift, move the box to y(t + dt), forces at the new positions
-(dashpots see the half-step velocities, as in LAMMPS), second half kick, the safety checks,
-then the support protocol and the settle count. Contact open/close events are written, when asked, into a preallocated int64 buffer
-of (step, kind, i, j) rows (tracker.events.CONTACT_EVENT); writing happens only on the rare
-steps where a contact changes, so a run without events pays one untaken branch there.
+(dashpots see the velocity predicted at the step, or, as in LAMMPS, the half-step velocity),
+second half kick, the safety checks, then the support protocol and the settle count.
+Contact open/close events are written, when asked, into a preallocated int64 buffer of
+(step, kind, i, j) rows (tracker.events.CONTACT_EVENT), only on the rare steps where a contact
+changes. The kernel is compiled per Features (kernel_for): a scene without friction, rotation,
+support tracking or events runs code that has none of it.
 """
+import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from sim.jit import helper, kernel
@@ -51,13 +55,15 @@ def _wall_geometry(w, x, y, box_y, width, radius):
 @helper
 def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                    nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v,
-                   advance, record, step, events, n_ev, error, n_touch):
+                   advance, record, step, events, n_ev, error, n_touch,
+                   friction, rotation, count):
     """Gravity plus every contact force and torque; returns (status, event count).
 
-    n_touch receives each disk's number of contacts (walls included), which lets the support
-    protocol skip disks that touch nothing.
     With advance the tangential springs integrate one step and touching flags (hence events)
     are updated; without it the forces of the current state are evaluated and nothing changes.
+    The last three flags are compile-time constants of the calling kernel (kernel_for): code a
+    scene does not use is left out. With count, n_touch receives each disk's number of
+    contacts (walls included), which lets the support protocol skip disks that touch nothing.
     """
     n = pos.shape[0]
     radius = p[RADIUS]
@@ -70,14 +76,16 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
     for i in range(n):
         force[i, 0] = gx
         force[i, 1] = gy
-        torque[i] = 0.0
-        n_touch[i] = 0
+        if rotation:
+            torque[i] = 0.0
+        if count:
+            n_touch[i] = 0
     for i in range(n):
         xi = pos[i, 0]
         yi = pos[i, 1]
         vxi = vel[i, 0]
         vyi = vel[i, 1]
-        wi = omega[i]
+        wi = omega[i] if rotation else 0.0
         fxi = 0.0
         fyi = 0.0
         ti = 0.0
@@ -97,26 +105,32 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                 vrx = vxi - vel[j, 0]
                 vry = vyi - vel[j, 1]
                 v_n = vrx * nx + vry * ny
-                v_t = -vrx * ny + vry * nx - radius * (wi + omega[j])
+                v_t = 0.0
+                if friction:
+                    v_t = -vrx * ny + vry * nx
+                    if rotation:
+                        v_t -= radius * (wi + omega[j])
                 zeta = nbr_zeta[k]
                 if advance and nbr_touch[k] == 0:
                     nbr_touch[k] = 1
                     zeta = 0.0
                     if record:
                         n_ev = _emit(events, n_ev, step, OPEN, i, j)
-                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance)
-                if advance:
+                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
+                if advance and friction:
                     nbr_zeta[k] = zeta
                 fx = f_n * nx - f_t * ny
                 fy = f_n * ny + f_t * nx
                 fxi += fx
                 fyi += fy
-                ti -= radius * f_t
                 force[j, 0] -= fx
                 force[j, 1] -= fy
-                torque[j] -= radius * f_t
-                n_touch[i] += 1
-                n_touch[j] += 1
+                if rotation:
+                    ti -= radius * f_t
+                    torque[j] -= radius * f_t
+                if count:
+                    n_touch[i] += 1
+                    n_touch[j] += 1
             elif advance and nbr_touch[k] != 0:
                 nbr_touch[k] = 0
                 nbr_zeta[k] = 0.0
@@ -131,20 +145,22 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                 vrx = vxi
                 vry = vyi - box_v
                 v_n = vrx * nx + vry * ny
-                v_t = -vrx * ny + vry * nx - radius * wi
+                v_t = -vrx * ny + vry * nx - radius * wi if friction else 0.0
                 zeta = wall_zeta[i, w]
                 if advance and wall_touch[i, w] == 0:
                     wall_touch[i, w] = 1
                     zeta = 0.0
                     if record:
                         n_ev = _emit(events, n_ev, step, OPEN, i, -1 - w)
-                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance)
-                if advance:
+                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
+                if advance and friction:
                     wall_zeta[i, w] = zeta
                 fxi += f_n * nx - f_t * ny
                 fyi += f_n * ny + f_t * nx
-                ti -= radius * f_t
-                n_touch[i] += 1
+                if rotation:
+                    ti -= radius * f_t
+                if count:
+                    n_touch[i] += 1
             elif advance and wall_touch[i, w] != 0:
                 wall_touch[i, w] = 0
                 wall_zeta[i, w] = 0.0
@@ -152,111 +168,154 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                     n_ev = _emit(events, n_ev, step, CLOSE, i, -1 - w)
         force[i, 0] += fxi
         force[i, 1] += fyi
-        torque[i] += ti
+        if rotation:
+            torque[i] += ti
     return DONE, n_ev
 
 
-@kernel
-def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
-              nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
-              ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
-              track, record, events, sup_events, n_steps, error, n_touch):
-    """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
+@dataclass(frozen=True)
+class Features:
+    """What a kernel is compiled with; each False leaves that code out of the step, so that a
+    scene pays only for what it uses. The box motion stays a run-time branch: it is evaluated
+    once per step, not per contact, and a variant per tap phase would double the compile time."""
 
-    With track, the support protocol runs after every step (sim.supports). With settle[0] > 0
-    the run stops (SETTLED) once n_left/n_right have not changed for settle[0] steps, counted
-    only while the box is at rest and the kinetic energy per disk is below settle[1].
-    Stops early, with the state consistent at a step boundary, when an event buffer could
-    overflow in the next step (EVENTS_FULL), when the pair list needs more room (GROW_PAIRS),
-    or on a safety error (ERR_*; error holds step, disk, partner, value).
-    """
-    n = pos.shape[0]
-    dt = p[DT]
-    half = 0.5 * dt
-    mass = p[MASS]
-    inertia = p[INERTIA]
-    inv_m = 1.0 / mass
-    inv_i = 1.0 / inertia
-    radius = p[RADIUS]
-    width = p[WIDTH]
-    cutoff = 2.0 * radius + p[SKIN]
-    trigger2 = (0.5 * p[SKIN]) ** 2
-    settle_steps = settle[0]
-    ke_limit = settle[1] * n
-    n_ev = 0
-    n_sup = 0
-    for s in range(n_steps):
-        if counters[NEED_REBUILD] != 0:
-            m = build_pairs(pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
-                            scr_start, scr_j, scr_zeta, scr_touch)
-            if m < 0:
-                return GROW_PAIRS, s, n_ev, n_sup
-            nbr_start[:] = scr_start
-            nbr_j[:m] = scr_j[:m]
-            nbr_zeta[:m] = scr_zeta[:m]
-            nbr_touch[:m] = scr_touch[:m]
-            ref_pos[:, :] = pos
-            if track:
-                full_rows(n, nbr_start, nbr_j, full_start, full_j)
-            counters[NEED_REBUILD] = 0
-            counters[REBUILDS] += 1
-        if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
-                       or n_sup + 2 * n > sup_events.shape[0]):
-            return EVENTS_FULL, s, n_ev, n_sup
-        if counters[FORCES_VALID] == 0:
-            compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
-                           nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
-                           False, False, counters[STEP], events, n_ev, error, n_touch)
-            counters[FORCES_VALID] = 1
-        moved2 = 0.0
-        for i in range(n):
-            vel[i, 0] += half * force[i, 0] * inv_m
-            vel[i, 1] += half * force[i, 1] * inv_m
-            omega[i] += half * torque[i] * inv_i
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
-            angle[i] += dt * omega[i]
-            dx = pos[i, 0] - ref_pos[i, 0]
-            dy = pos[i, 1] - ref_pos[i, 1]
-            moved2 = max(moved2, dx * dx + dy * dy)
-        step = counters[STEP] + 1
-        clock[TIME] += dt
-        clock[BOX_Y], clock[BOX_V] = box_height(motion, clock[TIME])
-        # The dashpots see the disks' half-step velocities, so they see the box's too.
-        box_v_half = box_height(motion, clock[TIME] - half)[1]
-        status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
-                                      nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
-                                      clock[BOX_Y], box_v_half, True, record, step,
-                                      events, n_ev, error, n_touch)
-        counters[STEP] = step
-        if status != DONE:
-            return status, s + 1, n_ev, n_sup
-        kinetic = 0.0
-        for i in range(n):
-            vel[i, 0] += half * force[i, 0] * inv_m
-            vel[i, 1] += half * force[i, 1] * inv_m
-            omega[i] += half * torque[i] * inv_i
-            # A disk cannot leave the box unnoticed: crossing a wall or the base first means an
-            # overlap beyond max_overlap, which compute_forces reports.
-            if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]) and math.isfinite(vel[i, 0])
-                    and math.isfinite(vel[i, 1]) and math.isfinite(omega[i])):
-                error[0], error[1], error[2], error[3] = step, i, 0, 0.0
-                return ERR_NONFINITE, s + 1, n_ev, n_sup
-            kinetic += mass * (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + inertia * omega[i] * omega[i]
-        if moved2 > trigger2:
-            counters[NEED_REBUILD] = 1
-        if track:
-            n_sup, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j,
-                                                    clock[BOX_Y], clock[BOX_V], radius, width,
-                                                    step, record, sup_events, n_sup, n_touch)
-            counters[STUCK] += stuck
-            if changed > 0 or box_is_moving(motion, clock[TIME]) or 0.5 * kinetic > ke_limit:
-                counters[UNCHANGED] = 0
+    friction: bool = True  # tangential springs, dashpots and the Coulomb cap (mu > 0)
+    rotation: bool = True  # spins and torques
+    supports: bool = True  # the support protocol and the settle count
+    events: bool = False  # contact and support events written to the buffers
+    predict: bool = True  # dashpots see the velocity predicted at the step, not the half step
+
+
+@functools.cache
+def kernel_for(features: Features):
+    """The run_steps kernel compiled for these features (one cached variant each)."""
+    friction, rotation = features.friction, features.rotation
+    track, record, predict = features.supports, features.events, features.predict
+
+    @kernel
+    def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
+                  nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
+                  ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
+                  events, sup_events, n_steps, error, n_touch, vel_pred, omega_pred):
+        """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
+
+        With supports, the support protocol runs after every step (sim.supports). With
+        settle[0] > 0 the run stops (SETTLED) once n_left/n_right have not changed for settle[0]
+        steps, counted only while the box is at rest and the kinetic energy per disk is below
+        settle[1]. Stops early, with the state consistent at a step boundary, when an event buffer could
+        overflow in the next step (EVENTS_FULL), when the pair list needs more room
+        (GROW_PAIRS), or on a safety error (ERR_*; error holds step, disk, partner, value).
+        """
+        n = pos.shape[0]
+        dt = p[DT]
+        half = 0.5 * dt
+        mass = p[MASS]
+        inertia = p[INERTIA]
+        inv_m = 1.0 / mass
+        inv_i = 1.0 / inertia
+        radius = p[RADIUS]
+        width = p[WIDTH]
+        cutoff = 2.0 * radius + p[SKIN]
+        trigger2 = (0.5 * p[SKIN]) ** 2
+        settle_steps = settle[0]
+        ke_limit = settle[1] * n
+        n_ev = 0
+        n_sup = 0
+        for s in range(n_steps):
+            if counters[NEED_REBUILD] != 0:
+                m = build_pairs(pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
+                                scr_start, scr_j, scr_zeta, scr_touch)
+                if m < 0:
+                    return GROW_PAIRS, s, n_ev, n_sup
+                nbr_start[:] = scr_start
+                nbr_j[:m] = scr_j[:m]
+                nbr_zeta[:m] = scr_zeta[:m]
+                nbr_touch[:m] = scr_touch[:m]
+                ref_pos[:, :] = pos
+                if track:
+                    full_rows(n, nbr_start, nbr_j, full_start, full_j)
+                counters[NEED_REBUILD] = 0
+                counters[REBUILDS] += 1
+            if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
+                           or n_sup + 2 * n > sup_events.shape[0]):
+                return EVENTS_FULL, s, n_ev, n_sup
+            if counters[FORCES_VALID] == 0:
+                compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                               nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
+                               False, False, counters[STEP], events, n_ev, error, n_touch,
+                               friction, rotation, track)
+                counters[FORCES_VALID] = 1
+            moved2 = 0.0
+            for i in range(n):
+                vel[i, 0] += half * force[i, 0] * inv_m
+                vel[i, 1] += half * force[i, 1] * inv_m
+                pos[i, 0] += dt * vel[i, 0]
+                pos[i, 1] += dt * vel[i, 1]
+                if rotation:
+                    omega[i] += half * torque[i] * inv_i
+                    angle[i] += dt * omega[i]
+                dx = pos[i, 0] - ref_pos[i, 0]
+                dy = pos[i, 1] - ref_pos[i, 1]
+                moved2 = max(moved2, dx * dx + dy * dy)
+            step = counters[STEP] + 1
+            clock[TIME] += dt
+            clock[BOX_Y], clock[BOX_V] = box_height(motion, clock[TIME])
+            if predict:
+                # The half-step velocity lags the step by dt/2, which a dashpot turns into a
+                # first-order error (a mass change of gamma dt / 2: -7% of e_n at dt = 1e-4);
+                # the previous force predicts the velocity at the step to second order
+                # (Groot and Warren's modified velocity Verlet with lambda = 1).
+                for i in range(n):
+                    vel_pred[i, 0] = vel[i, 0] + half * force[i, 0] * inv_m
+                    vel_pred[i, 1] = vel[i, 1] + half * force[i, 1] * inv_m
+                    if rotation:
+                        omega_pred[i] = omega[i] + half * torque[i] * inv_i
+                box_v_dash = clock[BOX_V]
+                v_dash = vel_pred
+                w_dash = omega_pred
             else:
-                counters[UNCHANGED] += 1
-            if settle_steps > 0 and counters[UNCHANGED] >= settle_steps:
-                return SETTLED, s + 1, n_ev, n_sup
-    return DONE, n_steps, n_ev, n_sup
+                # LAMMPS's choice: the dashpots see the half-step velocities, the box's too.
+                box_v_dash = box_height(motion, clock[TIME] - half)[1]
+                v_dash = vel
+                w_dash = omega
+            status, n_ev = compute_forces(pos, v_dash, w_dash, force, torque, wall_zeta, wall_touch,
+                                          nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
+                                          clock[BOX_Y], box_v_dash, True, record, step,
+                                          events, n_ev, error, n_touch,
+                                          friction, rotation, track)
+            counters[STEP] = step
+            if status != DONE:
+                return status, s + 1, n_ev, n_sup
+            kinetic = 0.0
+            for i in range(n):
+                vel[i, 0] += half * force[i, 0] * inv_m
+                vel[i, 1] += half * force[i, 1] * inv_m
+                if rotation:
+                    omega[i] += half * torque[i] * inv_i
+                # A disk cannot leave the box unnoticed: crossing a wall or the base first means
+                # an overlap beyond max_overlap, which compute_forces reports.
+                if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]) and math.isfinite(vel[i, 0])
+                        and math.isfinite(vel[i, 1]) and math.isfinite(omega[i])):
+                    error[0], error[1], error[2], error[3] = step, i, 0, 0.0
+                    return ERR_NONFINITE, s + 1, n_ev, n_sup
+                if track:
+                    kinetic += mass * (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + inertia * omega[i] * omega[i]
+            if moved2 > trigger2:
+                counters[NEED_REBUILD] = 1
+            if track:
+                n_sup, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j,
+                                                        clock[BOX_Y], clock[BOX_V], radius, width,
+                                                        step, record, sup_events, n_sup, n_touch)
+                counters[STUCK] += stuck
+                if changed > 0 or box_is_moving(motion, clock[TIME]) or 0.5 * kinetic > ke_limit:
+                    counters[UNCHANGED] = 0
+                else:
+                    counters[UNCHANGED] += 1
+                if settle_steps > 0 and counters[UNCHANGED] >= settle_steps:
+                    return SETTLED, s + 1, n_ev, n_sup
+        return DONE, n_steps, n_ev, n_sup
+
+    return run_steps
 
 
 @kernel
@@ -282,7 +341,7 @@ def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_
                 vrx = vel[i, 0] - vel[j, 0]
                 vry = vel[i, 1] - vel[j, 1]
                 v_t = -vrx * ny + vry * nx - radius * (omega[i] + omega[j])
-                f_n, f_t, zeta = contact_force(diam - r, vrx * nx + vry * ny, v_t, nbr_zeta[k], p, False)
+                f_n, f_t, zeta = contact_force(diam - r, vrx * nx + vry * ny, v_t, nbr_zeta[k], p, False, True)
                 rows.append((float(i), float(j), diam - r, zeta, f_n, f_t))
         for w in range(WALLS):
             overlap, nx, ny = _wall_geometry(w, pos[i, 0], pos[i, 1], box_y, p[WIDTH], radius)
@@ -290,7 +349,7 @@ def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_
                 vrx = vel[i, 0]
                 vry = vel[i, 1] - box_v
                 v_t = -vrx * ny + vry * nx - radius * omega[i]
-                f_n, f_t, zeta = contact_force(overlap, vrx * nx + vry * ny, v_t, wall_zeta[i, w], p, False)
+                f_n, f_t, zeta = contact_force(overlap, vrx * nx + vry * ny, v_t, wall_zeta[i, w], p, False, True)
                 rows.append((float(i), float(-1 - w), overlap, zeta, f_n, f_t))
     out = np.empty((len(rows), 6))
     for r in range(len(rows)):
