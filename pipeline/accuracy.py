@@ -1,7 +1,8 @@
 """Accuracy measurements against the analytic linear spring-dashpot (paper Eq. 2).
 
-Shared by the tests (tests/test_collisions.py) and the benchmarks (`arches bench`): one
-head-on collision, and its restitution and duration averaged over where in a step it starts.
+Shared by the tests (tests/test_collisions.py, tests/test_energy.py) and the benchmarks
+(`arches bench`): one head-on collision, its restitution and duration averaged over where in a
+step it starts, and the energy error of a bouncing bed without damping or friction.
 """
 from __future__ import annotations
 
@@ -41,3 +42,18 @@ def restitution_error(scene: sim.Scene, wall: bool) -> tuple[float, float]:
     tc_exact = sim.contact_duration(scene, reduced_mass)
     runs = np.array([collide(scene, wall, k / PHASES) for k in range(PHASES)])
     return abs(runs[:, 0].mean() / e_exact - 1), abs(runs[:, 1].mean() / tc_exact - 1)
+
+
+def energy_error(dt: float, seed: int, duration: float = 2.0) -> float:
+    """Largest relative energy error of 40 disks bouncing in a box for `duration`, without
+    damping or friction (velocity Verlet conserves energy to O(dt^2) there)."""
+    scene = sim.Scene(n_particles=40, box_width=8.0, fill_height=12.0, gamma_n=0.0, gamma_s=0.0,
+                      mu=0.0, dt=dt, seed=seed)
+    s = sim.Simulation.random(scene)
+    e0 = s.kinetic_energy() + s.potential_energy()
+    every = int(round(0.01 / dt))  # sample at the same times for every dt
+    errors = []
+    for _ in range(int(round(duration / 0.01))):
+        s.run(every)
+        errors.append(s.kinetic_energy() + s.potential_energy() - e0)
+    return float(np.max(np.abs(errors)) / e0)

@@ -1,17 +1,32 @@
-"""Benchmarks on the reference scene, single thread (`arches bench`, `make bench`).
+"""Benchmarks on the reference scene (`arches bench`, `make bench`), in groups:
 
-Simulator: steps/s and particle-steps/s in the falling phase and in the dense settled bed, the
-time to settle a deposit from the random start, the cost of support tracking and of contact
-events, and all of it for several Verlet skins (a skin near zero is a cell list every step).
-Logs: the cost of recording every topic against the same run unlogged, events and bytes per
-tap, and replay speed against simulation speed. Taps: taps per hour with one and two workers,
-steps per tap against Gamma, and the projected wall time of the `paper` preset.
+- sim: steps/s and particle-steps/s in the falling phase and in the dense settled bed, the time
+  to settle a deposit, for several Verlet skins (a skin near zero is a cell list every step);
+- features: the cost of each feature (friction, rotation, support tracking, events, a moving
+  box, frames in the log), each kernel variant compiled without what it does not use;
+- log: recording every topic against the same run unlogged, events and bytes per tap, replay
+  speed against simulation speed;
+- taps: taps per hour with one and two workers, steps per tap against Gamma, and the
+  projected wall time of the `paper` and `fast` presets;
+- view: .rrd conversion; lammps: the peer comparison (pipeline/bench_lammps.py);
+  accuracy: run time against error (pipeline/bench_accuracy.py); growth: 512 to 32,768
+  disks (pipeline/bench_growth.py); stress: long stability runs (pipeline/bench_stress.py).
+
+With --write FILE each group's Markdown replaces its own section of FILE (docs/benchmarks.md),
+so one group can be rerun without the others.
 """
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import datetime
+import io
 import os
 import platform
+import re
+import sys
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -50,23 +65,83 @@ def _settled_copy(scene: Scene, bed: Simulation, events: bool = False, supports:
     return sim
 
 
-def run_benchmarks(quick: bool = False, skins=None, only: str | None = None) -> int:
+GROUPS = ("sim", "features", "log", "taps", "view", "lammps", "accuracy", "growth", "stress")
+TITLES = {"sim": "Simulator speed", "features": "Paying only for what a scene uses", "log": "Logging and replay",
+          "taps": "Tapping experiments", "view": "Rerun recordings", "lammps": "Peer comparison: LAMMPS",
+          "accuracy": "Run time against error", "growth": "Growth: 512 to 32,768 disks", "stress": "Stress tests"}
+
+
+def run_benchmarks(quick: bool = False, skins=None, only=None, write: Path | None = None) -> int:
     scene = Scene()
+    groups = list(only) if only else list(GROUPS)
     print(f"arches bench: reference scene ({scene.n_particles} disks, box {scene.box_width} d, dt = {scene.dt:g})")
     print(f"machine: {machine()}")
     Simulation.random(scene).run(10)  # compile (or load from cache) before timing anything
-    if only in (None, "sim"):
-        bench_simulator(scene, quick, tuple(skins) if skins else DEFAULT_SKINS)
-    if only in (None, "log"):
+    runners = {
+        "sim": lambda: bench_simulator(scene, quick, tuple(skins) if skins else DEFAULT_SKINS),
+        "features": lambda: bench_features(scene, quick),
+        "log": lambda: bench_logging(scene, quick),
+        "taps": lambda: bench_taps(scene, quick),
+        "view": lambda: bench_view(quick),
+        "lammps": lambda: _bench_module("bench_lammps")(quick),
+        "accuracy": lambda: _bench_module("bench_accuracy")(
+            quick, figure=write.parent / "accuracy.png" if write is not None else None),
+        "growth": lambda: _bench_module("bench_growth")(quick),
+        "stress": lambda: _bench_module("bench_stress")(quick),
+    }
+    for name in groups:
         print()
-        bench_logging(scene, quick)
-    if only in (None, "taps"):
-        print()
-        bench_taps(scene, quick)
-    if only in (None, "view"):
-        print()
-        bench_view(quick)
+        captured = io.StringIO()
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(_Tee(sys.stdout, captured)):
+            runners[name]()
+        minutes = (time.perf_counter() - t0) / 60
+        if write is not None:
+            _write_section(write, name, captured.getvalue(), quick, minutes)
+            print(f"(section {name!r} of {write} written)")
     return 0
+
+
+def _bench_module(name: str):
+    import importlib
+
+    return getattr(importlib.import_module(f"pipeline.{name}"), name)
+
+
+class _Tee(io.TextIOBase):
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, text: str) -> int:
+        for stream in self.streams:
+            stream.write(text)
+        return len(text)
+
+    def flush(self) -> None:
+        for stream in self.streams:
+            stream.flush()
+
+
+HEADER = """# Benchmarks
+
+Every figure here is printed by `arches bench` (`make bench` runs all groups); each section is
+replaced by `arches bench --only GROUP --write docs/benchmarks.md`, and says when and where it
+ran. Rates on a shared VM move by 10-30% between runs: compare figures of one section (measured
+side by side in one run), not across sections.
+"""
+
+
+def _write_section(path: Path, name: str, text: str, quick: bool, minutes: float) -> None:
+    """Replace (or append) the section of one group in the Markdown file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    old = path.read_text() if path.exists() else HEADER
+    stamp = (f"<!-- bench:{name} -->\n## {TITLES[name]}\n\n`arches bench --only {name}{' --quick' if quick else ''}`, "
+             f"{datetime.date.today().isoformat()}, {minutes:.1f} min; {machine()}.\n\n")
+    body = re.sub(r"^#{2,3} .*\n\n?", "", text.strip() + "\n", count=1)  # the group's own heading
+    section = stamp + body + f"<!-- /bench:{name} -->\n"
+    pattern = re.compile(rf"<!-- bench:{name} -->.*?<!-- /bench:{name} -->\n", re.S)
+    new = pattern.sub(lambda _: section, old) if pattern.search(old) else old.rstrip("\n") + "\n\n" + section
+    path.write_text(new)
 
 
 def bench_simulator(scene: Scene, quick: bool, skins) -> None:
@@ -107,6 +182,96 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
     print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps:")
     for name, rate in rates.items():
         print(f"  {name:24s} {rate:9,.0f} steps/s  ({rate / base:.3f} of the plain run)")
+
+
+def bench_features(scene: Scene, quick: bool) -> None:
+    """Steps/s of the dense bed with each feature on and off, interleaved, best of three.
+
+    Off is the kernel variant compiled without the feature (sim.step.kernel_for): the code is
+    not there, so "off" is the build without it by construction. For friction the same scene
+    (mu = 0) also runs through the variant with friction compiled in, which shows what a
+    run-time branch would have cost. The box motion stays a run-time branch, evaluated once
+    per step: a tap of amplitude 0 runs that code path on the same bed.
+    """
+    from sim import step as kernel
+
+    steps = 5000 if quick else 20000
+    bed = Simulation.random(scene)
+    deposit(bed)
+    everything = kernel.Features(events=True)
+
+    def variant(features, **changes):
+        s = Simulation.from_checkpoint(scene.replace(**changes), bed.checkpoint(),
+                                       supports=features.supports, events=features.events)
+        s._features = lambda: features  # the benchmark picks the variant, not the scene
+        s.run(10)
+        s.take_events()
+        return s
+
+    def without(**off):
+        return dataclasses.replace(everything, **off)
+
+    moving = variant(everything)
+    moving.set_box_motion(SineTap(amplitude=0.0, t_start=moving.time, omega=1e-9))  # moving, at y = 0
+    sims = {
+        "everything (friction, rotation, supports, events)": variant(everything),
+        "no events": variant(without(events=False)),
+        "no supports, no events": variant(without(supports=False, events=False)),
+        "no rotation": variant(without(rotation=False), rotation=False),
+        "no friction (mu = 0)": variant(without(friction=False), mu=0.0),
+        "mu = 0 through the friction variant": variant(everything, mu=0.0),
+        "moving-box code path (a tap of amplitude 0)": moving,
+        "nothing (no friction, rotation, supports, events)":
+            variant(kernel.Features(friction=False, rotation=False, supports=False, events=False),
+                    mu=0.0, rotation=False),
+    }
+    rates = {name: 0.0 for name in sims}
+    for _ in range(3):
+        for name, s in sims.items():
+            rates[name] = max(rates[name], _rate(s, steps, 1))
+            s.take_events()
+    base = rates["everything (friction, rotation, supports, events)"]
+    print(f"Dense settled bed ({scene.n_particles} disks), best of 3 interleaved runs of {steps} steps per row; "
+          "each row is its own compiled kernel variant unless it says otherwise.")
+    print()
+    print("| variant | steps/s | against everything |")
+    print("|---|---|---|")
+    for name, rate in rates.items():
+        print(f"| {name} | {rate:,.0f} | {rate / base - 1:+.1%} |")
+    ratio = rates["mu = 0 through the friction variant"] / rates["no friction (mu = 0)"]
+    print()
+    print(f"A frictionless scene through the variant with friction compiled in runs at {ratio:.3f} of the "
+          f"variant without it: that difference is what a run-time branch would cost; arches picks the "
+          f"variant without it (Simulation._features). The moving-box path costs "
+          f"{1 - rates['moving-box code path (a tap of amplitude 0)'] / base:+.1%}.")
+    _bench_frames(scene, quick)
+
+
+def _bench_frames(scene: Scene, quick: bool) -> None:
+    """Logging a deposit with and without frames every 1000 steps (same seed, interleaved)."""
+    import tempfile
+
+    from pipeline.protocols import Protocol
+    from pipeline.record import record_bed
+
+    small = scene.replace(n_particles=128, fill_height=40.0)
+    seconds = {0: [], 1000: []}
+    size = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(1 if quick else 2):
+            for every in seconds:
+                log = Path(tmp) / f"frames-{every}" / "bed.mcap"
+                log.parent.mkdir(exist_ok=True)
+                log.unlink(missing_ok=True)
+                t0 = time.perf_counter()
+                record_bed(small, log, protocol=Protocol(kind="deposit", constant_gammas=(), frames_every=every))
+                seconds[every].append(time.perf_counter() - t0)
+                size[every] = log.stat().st_size / 1024
+    plain, framed = min(seconds[0]), min(seconds[1000])
+    print()
+    print(f"Frames: logging the deposit of a {small.n_particles}-disk bed without frames took {plain:.2f} s "
+          f"({size[0]:,.0f} KiB), with a frame every 1000 steps {framed:.2f} s ({size[1000]:,.0f} KiB): "
+          f"{framed / plain - 1:+.1%}.")
 
 
 def bench_logging(scene: Scene, quick: bool) -> None:
@@ -171,73 +336,95 @@ def bench_logging(scene: Scene, quick: bool) -> None:
 
 
 def bench_taps(scene: Scene, quick: bool) -> None:
-    """Annealing ramps of the reference scene on two beds, with one and with two workers."""
+    """Annealing ramps on two beds: the reference scene with one and with two workers, and the
+    `fast` preset's scene with two; each projects its preset's wall time on two workers."""
     import tempfile
-    from pathlib import Path
-
-    import numpy as np
 
     from pipeline.experiment import run_experiment
-    from pipeline.protocols import Experiment, Protocol, annealing_schedule, branch_tap, load_preset
+    from pipeline.protocols import Experiment, Protocol, load_preset
+    from pipeline.tables import recording_tables
 
     protocol = Protocol(kind="annealing", beds=2, delta_gamma=1.5 if quick else 0.5,
                         gamma_max=4.5 if quick else 6.0, cycles=1, constant_gammas=())
-    experiment = Experiment(scene, protocol, "bench")
-    walls, outcomes = {}, {}
-    from pipeline.tables import recording_tables
-
+    fast = load_preset("fast")
+    runs = {("paper", 1): (scene, protocol), ("paper", 2): (scene, protocol),
+            ("fast", 2): (fast.scene, dataclasses.replace(protocol, settle_steps=fast.protocol.settle_steps))}
+    walls, saved = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        for workers in (1, 2):
+        for (preset, workers), (run_scene, run_protocol) in runs.items():
+            folder = Path(tmp) / f"{preset}-w{workers}"
             t0 = time.perf_counter()
-            outcomes[workers] = run_experiment(experiment, Path(tmp) / f"w{workers}", workers=workers,
-                                               report=lambda line: None)
-            walls[workers] = time.perf_counter() - t0
+            outcomes = run_experiment(Experiment(run_scene, run_protocol, "bench"), folder, workers=workers,
+                                      report=lambda line: None)
+            walls[preset, workers] = time.perf_counter() - t0
+            saved[preset, workers] = [entry for o in outcomes for entry in o.saved]
         table_rates = []
         for static in (False, True):
             t0 = time.perf_counter()
-            tables = recording_tables(Path(tmp) / "w1", static=static)
+            tables = recording_tables(Path(tmp) / "paper-w1", static=static)
             table_rates.append(len(tables["taps"]) / (time.perf_counter() - t0))
-    saved = [entry for o in outcomes[1] for entry in o.saved]
-    taps = [e for e in saved if e.phase != "deposit"]
-    n_saved = len(saved)
-    print(f"taps: reference scene, 2 beds, deposit + ramp up to Gamma {protocol.gamma_max} and down "
-          f"in steps of {protocol.delta_gamma} ({n_saved} saved configurations)")
-    for workers, wall in walls.items():
-        print(f"  {workers} worker(s): {wall:.0f} s, {n_saved / wall * 3600:,.0f} saved configurations per hour")
-    print(f"  two workers against one: {walls[1] / walls[2]:.2f}x")
-    print(f"  replay to tables of this annealing recording: {table_rates[0]:.1f} saved configurations/s, "
+    n_saved = len(saved["paper", 1])
+    print(f"Two beds, deposit + ramp up to Gamma {protocol.gamma_max} and down in steps of "
+          f"{protocol.delta_gamma} ({n_saved} saved configurations per run); `fast` is the scene of "
+          f"that preset (dt = {fast.scene.dt:g}, settle criterion {fast.protocol.settle_steps} steps, the "
+          f"paper's 10^4 steps of 1e-4 in time).")
+    print()
+    for (preset, workers), wall in walls.items():
+        print(f"- {preset} scene, {workers} worker(s): {wall:.0f} s, "
+              f"{len(saved[preset, workers]) / wall * 3600:,.0f} saved configurations per hour")
+    print(f"- two workers against one (paper scene): {walls['paper', 1] / walls['paper', 2]:.2f}x")
+    print(f"- replay to tables of this annealing recording: {table_rates[0]:.1f} saved configurations/s, "
           f"{table_rates[1]:.1f} with the static criteria")
-    print("  | Gamma | phase | mean steps per tap | mean seconds per tap (1 worker) |")
-    print("  |---|---|---|---|")
+    print()
+    print("| Gamma | phase | steps per tap, paper | s per tap, paper, 1 worker | s per tap, paper, 2 workers "
+          "| steps per tap, fast | s per tap, fast, 2 workers |")
+    print("|---|---|---|---|---|---|---|")
+    cells = {key: _per_gamma(entries) for key, entries in saved.items()}
+    for key in sorted(cells["paper", 1], key=lambda k: (k[1] != "up", k[0])):
+        one, two, quick_row = cells["paper", 1][key], cells["paper", 2].get(key), cells["fast", 2].get(key)
+        row = [f"{one[0]:,.0f}", f"{one[1]:.2f}", f"{two[1]:.2f}" if two else "-",
+               f"{quick_row[0]:,.0f}" if quick_row else "-", f"{quick_row[1]:.2f}" if quick_row else "-"]
+        print(f"| {key[0]:g} | {key[1]} | " + " | ".join(row) + " |")
+    print()
+    for preset in ("paper", "fast"):
+        one, two, taps = _project(load_preset(preset).protocol, saved[preset, 2])
+        print(f"- projected `{preset}` preset ({taps}), from the seconds per tap with both workers busy: "
+              f"{two / 3600:.2f} h on two workers ({one / 3600:.2f} h of one worker's time)")
+
+
+def _per_gamma(entries) -> dict:
+    """(Gamma, phase) -> (mean steps per tap, mean seconds per tap), taps only."""
     rows = {}
-    for e in taps:
-        rows.setdefault((round(e.gamma, 4), e.phase), []).append(e)
-    for (gamma, phase), entries in sorted(rows.items(), key=lambda kv: (kv[0][1] != "up", kv[0][0])):
-        print(f"  | {gamma:g} | {phase} | {np.mean([e.settle_steps for e in entries]):,.0f} | "
-              f"{np.mean([e.wall_seconds for e in entries]):.2f} |")
-    # Projection: seconds per tap interpolated in Gamma; one annealing bed and its two
-    # constant runs on two workers, each constant run starting when the ramp reaches it.
+    for e in entries:
+        if e.phase != "deposit":
+            rows.setdefault((round(e.gamma, 4), e.phase), []).append(e)
+    return {k: (float(np.mean([e.settle_steps for e in v])), float(np.mean([e.wall_seconds for e in v])))
+            for k, v in rows.items()}
+
+
+def _project(paper, saved) -> tuple[float, float, str]:
+    """Seconds of one bed's ramp and constant runs, on one worker and scheduled on two: each
+    constant run starts when the ramp reaches its Gamma; seconds per tap interpolated in Gamma."""
+    from pipeline.protocols import annealing_schedule, branch_tap
+
+    taps = [e for e in saved if e.phase != "deposit"]
     gammas = np.array(sorted({e.gamma for e in taps}))
     seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
     deposit = np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])
-    paper = load_preset("paper").protocol
     schedule = annealing_schedule(paper)
     per_tap = np.interp([t.gamma for t in schedule[1:]], gammas, seconds)
     ends = deposit + np.concatenate([[0.0], np.cumsum(per_tap)])  # time at which tap k is saved
-    anneal = ends[-1]
-    free = [anneal, 0.0]  # worker 0 runs the ramp; worker 1 is free
-    finish = anneal
+    free = [ends[-1], 0.0]  # worker 0 runs the ramp; worker 1 is free
+    finish = ends[-1]
     for gamma in sorted(paper.constant_gammas, key=lambda g: branch_tap(paper, g).tap):
-        start = ends[branch_tap(paper, gamma).tap]
         length = paper.constant_taps * float(np.interp(gamma, gammas, seconds))
         w = int(np.argmin(free))
-        begin = max(start, free[w])
-        free[w] = begin + length
+        free[w] = max(ends[branch_tap(paper, gamma).tap], free[w]) + length
         finish = max(finish, free[w])
-    one_worker = anneal + sum(paper.constant_taps * float(np.interp(g, gammas, seconds)) for g in paper.constant_gammas)
-    print(f"  projected `paper` preset ({len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x "
-          f"{paper.constant_taps} constant taps): {one_worker / 3600:.2f} h on one worker, "
-          f"{finish / 3600:.2f} h on two")
+    one_worker = ends[-1] + sum(paper.constant_taps * float(np.interp(g, gammas, seconds))
+                                for g in paper.constant_gammas)
+    described = f"{len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x {paper.constant_taps} constant taps"
+    return one_worker, finish, described
 
 
 def bench_view(quick: bool) -> None:

@@ -230,14 +230,17 @@ def _throughput(lmp: str, folder: Path, scene: Scene, fall: Simulation, bed: Sim
     for _ in range(ROUNDS):
         for phase, start in starts.items():
             output = _run_lammps(lmp, folder, _TIMED, _variables(scene, f"{phase}.data", steps))
+            # CPU seconds, not wall: on a shared machine the wall clock also counts the time the
+            # process waited for a core. LAMMPS reports its loop's wall time and CPU share.
             loop = float(re.search(r"Loop time of (\S+) on 1 procs", output).group(1))
-            rates[phase, "LAMMPS"] = max(rates[phase, "LAMMPS"], n * steps / loop)
+            share = float(re.search(r"([\d.]+)% CPU use", output).group(1)) / 100.0
+            rates[phase, "LAMMPS"] = max(rates[phase, "LAMMPS"], n * steps / (loop * share))
             heights[phase, "LAMMPS"] = _dump(folder)[:, 1].mean()
             for name, on in variants.items():
                 s = Simulation.from_checkpoint(scene, start.checkpoint(), supports=on, events=on)
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 s.run(steps)
-                rates[phase, name] = max(rates[phase, name], n * steps / (time.perf_counter() - t0))
+                rates[phase, name] = max(rates[phase, name], n * steps / (time.process_time() - t0))
                 s.take_events()
                 heights[phase, name] = s.positions[:, 1].mean()
     return rates, heights
@@ -247,7 +250,8 @@ def _print_throughput(lammps: str, scene: Scene, steps: int, rates: dict, height
     print(f"{lammps}; one process, OMP_NUM_THREADS=1, against arches on a single thread.")
     print(f"Reference scene, {scene.n_particles} disks, the same initial positions, velocities and spins "
           f"in both; dt = {scene.dt:g}, skin {scene.skin} d (LAMMPS `neighbor {scene.skin} bin`, "
-          f"`neigh_modify delay 0 every 1 check yes`); best of {ROUNDS} interleaved runs of {steps} steps. "
+          f"`neigh_modify delay 0 every 1 check yes`); best of {ROUNDS} interleaved runs of {steps} steps, "
+          f"in CPU seconds (LAMMPS: its loop time times its CPU share). "
           f"LAMMPS dashpots per unit reduced mass: gamma_n {scene.gamma_n / (0.5 * scene.mass):g} "
           f"and gamma_t {scene.gamma_s / (0.5 * scene.mass):g} for pairs, "
           f"{scene.gamma_n / scene.mass:g} and {scene.gamma_s / scene.mass:g} for walls. "

@@ -223,9 +223,12 @@ def cmd_view(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    from pathlib import Path
+
     from pipeline.bench import run_benchmarks
 
-    return run_benchmarks(quick=args.quick, skins=args.skins, only=args.only)
+    return run_benchmarks(quick=args.quick, skins=args.skins, only=args.only,
+                          write=Path(args.write) if args.write else None)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -290,7 +293,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
     bench.add_argument("--quick", action="store_true", help="short runs (for a smoke check)")
     bench.add_argument("--skins", type=float, nargs="*", help="Verlet skins to compare (in d)")
-    bench.add_argument("--only", choices=["sim", "log", "taps", "view"], help="run one group of benchmarks")
+    from pipeline.bench import GROUPS
+
+    bench.add_argument("--only", nargs="+", choices=GROUPS, metavar="GROUP",
+                       help=f"run these groups only ({', '.join(GROUPS)})")
+    bench.add_argument("--write", metavar="FILE.md",
+                       help="replace each group's section of this Markdown file (docs/benchmarks.md)")
     bench.set_defaults(func=cmd_bench)
     return parser
 

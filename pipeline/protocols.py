@@ -27,7 +27,7 @@ from sim.config import from_table
 from sim.scene import scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
 
-PRESETS = ("quick", "figures", "paper")
+PRESETS = ("quick", "figures", "paper", "fast")
 KINDS = ("deposit", "taps", "annealing")
 
 

@@ -25,6 +25,8 @@ MAX_FILL_FRACTION = 0.5
 MIN_STEPS_PER_CONTACT = 10
 
 DASHPOT_VELOCITIES = ("predicted", "half_step")
+# Fraction of the dashpots' linear stability limit that dt may use (see max_stable_dt).
+DASHPOT_MARGIN = 0.8
 
 
 @dataclass(frozen=True)
@@ -43,8 +45,8 @@ class Scene:
     k_s: float | None = None  # None: the paper's (2/7) k_n
     gamma_s: float = 200.0
     rotation: bool = True  # False: disks never spin (infinite moment of inertia)
-    # "predicted": dashpots see the velocity predicted at the step (second order, sim/step.py);
-    # "half_step": the half-step velocity, as LAMMPS (first order: -7% of e_n at dt = 1e-4).
+    # "predicted": normal dashpots see the velocity predicted at the step (second order,
+    # sim/step.py); "half_step": the half-step velocity, as LAMMPS (-7% of e_n at dt = 1e-4).
     dashpot_velocity: str = "predicted"
     dt: float = 1.0e-4
     fill_height: float = 100.0  # initial centres lie between the base and this height
@@ -142,8 +144,8 @@ def restitution(scene: Scene, reduced_mass: float) -> float:
 
 
 def max_stable_dt(scene: Scene) -> float:
-    """Largest dt that resolves every contact: MIN_STEPS_PER_CONTACT steps per contact time,
-    and explicit stability of the stiffest spring and the strongest dashpot."""
+    """Largest dt that resolves every contact (MIN_STEPS_PER_CONTACT steps per contact time)
+    and keeps the explicit dashpots stable in the densest bed, with DASHPOT_MARGIN."""
     m = scene.mass
     disk_disk = 0.5 * m
     # Tangential compliance of two disks includes their rotation: 1/m + 1/m + R^2/I + R^2/I.
@@ -152,11 +154,18 @@ def max_stable_dt(scene: Scene) -> float:
     limits = [math.pi * math.sqrt(disk_disk / scene.k_n) / MIN_STEPS_PER_CONTACT]
     if scene.k_s > 0:
         limits.append(math.pi * math.sqrt(tangential / scene.k_s) / MIN_STEPS_PER_CONTACT)
-    # An explicit dashpot is stable while dt * gamma / m_reduced < 2; keep a factor 2 margin.
-    if scene.gamma_n > 0:
-        limits.append(disk_disk / scene.gamma_n)
-    if scene.gamma_s > 0:
-        limits.append(tangential / scene.gamma_s)
+    # A disk feels all its dashpots at once: the fastest damping modes are those of the densest
+    # contact network, the triangular crystal. Eigenvalues of M^-1 D for a 12 x 12 patch: the
+    # normal dashpots' fastest rate is 2.94 times one disk-disk contact's, the tangential ones'
+    # (all disks spinning alike) 3.94 times; the infinite crystal's are 3 and 4.
+    normal_rate = 3.0 * scene.gamma_n / disk_disk
+    tangential_rate = 4.0 * scene.gamma_s / tangential
+    # A dashpot that sees the half-step velocity is stable while rate dt < 2; the predicted
+    # normal one (sim/step.py) while rate dt < 1. Both are lower bounds of the real limit when
+    # the modes mix (a mixed mode measured up to 5% faster than either): hence the margin.
+    normal_limit = (1.0 if scene.dashpot_velocity == "predicted" else 2.0) / normal_rate if normal_rate > 0 else math.inf
+    tangential_limit = 2.0 / tangential_rate if tangential_rate > 0 else math.inf
+    limits.append(DASHPOT_MARGIN * min(normal_limit, tangential_limit))
     return min(limits)
 
 
@@ -166,8 +175,9 @@ def _check_time_step(scene: Scene) -> None:
         t_c = contact_duration(scene, 0.5 * scene.mass)
         tc_text = "overdamped" if math.isinf(t_c) else f"{t_c:.4g}"
         raise ConfigError(
-            f"scene.dt = {scene.dt:g} does not resolve a contact (disk-disk contact time {tc_text}, "
-            f"at least {MIN_STEPS_PER_CONTACT} steps per contact needed): use dt <= {limit:.3g}"
+            f"scene.dt = {scene.dt:g} is beyond the stability limit {limit:.3g} (disk-disk contact time "
+            f"{tc_text} needs {MIN_STEPS_PER_CONTACT} steps; the dashpots of a dense bed must stay stable): "
+            f"use dt <= {limit:.3g}"
         )
 
 

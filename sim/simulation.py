@@ -15,7 +15,8 @@ import numpy as np
 
 from sim import box, step as kernel
 from sim.errors import ConfigError, SimulationError
-from sim.params import G_X, G_Y, pack
+from sim.neighbours import build_pairs
+from sim.params import G_X, G_Y, RADIUS, SKIN, WIDTH, pack
 from sim.placement import random_bed
 from sim.scene import Scene
 from tracker.events import UNDEFINED, WALL_NAMES, EventBatch, contact_batch, support_batch
@@ -68,7 +69,6 @@ class Simulation:
         self._n_right = np.full(n, UNDEFINED, np.int64)
         self._n_touch = np.zeros(n, np.int64)
         self._vel_pred = np.zeros((n, 2))
-        self._omega_pred = np.zeros(n)
         self._alloc_pairs(PAIRS_PER_DISK * n)
         self._ref_pos = np.zeros((n, 2))
         self._motion = box.AT_REST.copy()
@@ -147,13 +147,31 @@ class Simulation:
 
     def contacts(self) -> np.ndarray:
         """Current contacts (overlap > 0): i, j (j < 0 a wall), overlap, spring zeta, F_n, F_t."""
+        nbr_start, nbr_j, nbr_zeta = self._pair_list()
         rows = kernel.contact_table(self._pos, self._vel, self._omega, self._wall_zeta, self._wall_touch,
-                                    self._nbr_start, self._nbr_j, self._nbr_zeta, self._p,
+                                    nbr_start, nbr_j, nbr_zeta, self._p,
                                     self._clock[kernel.BOX_Y], self._clock[kernel.BOX_V])
         out = np.zeros(len(rows), CONTACT)
         for c, name in enumerate(CONTACT.names):
             out[name] = rows[:, c]
         return out
+
+    def _pair_list(self):
+        """The pairs the next step will see. The kernel builds its list lazily, at the first step
+        after a start, a restore or a move, so until then a temporary one is built here (the
+        state is left as it is: the kernel rebuilds the same list)."""
+        if not self._counters[kernel.NEED_REBUILD]:
+            return self._nbr_start, self._nbr_j, self._nbr_zeta
+        n = self.scene.n_particles
+        cutoff = 2.0 * self._p[RADIUS] + self._p[SKIN]
+        capacity = len(self._nbr_j)
+        while True:
+            start, j = np.zeros(n + 1, np.int64), np.zeros(capacity, np.int64)
+            zeta, touch = np.zeros(capacity), np.zeros(capacity, np.uint8)
+            if build_pairs(self._pos, cutoff, self._p[WIDTH], self._nbr_start, self._nbr_j, self._nbr_zeta,
+                           self._nbr_touch, start, j, zeta, touch) >= 0:
+                return start, j, zeta
+            capacity *= 2
 
     def kinetic_energy(self) -> float:
         s = self.scene
@@ -289,7 +307,7 @@ class Simulation:
                 self._ref_pos, self._full_start, self._full_j, self._n_left, self._n_right,
                 self._p, self._motion, self._clock, self._counters, settle,
                 self._events, self._sup_events, left, self._error, self._n_touch,
-                self._vel_pred, self._omega_pred)
+                self._vel_pred)
             left -= done
             if n_ev or n_sup:
                 self._deliver(EventBatch(contact_batch(self._events[:n_ev].copy()),
@@ -345,7 +363,7 @@ class Simulation:
         limit = self.scene.max_overlap
         if status == kernel.ERR_OVERLAP:
             partner = WALL_NAMES.get(j, f"disk {j}")
-            return (f"step {step}: disk {i} overlaps {partner} by {value:.3g} d, more than "
+            return (f"step {step}: disk {i} overlaps {partner} by {value:.6g} d, more than "
                     f"scene.max_overlap = {limit} d (an impact too fast for dt = {self.scene.dt:g}, "
                     f"or springs too soft for the load)")
         if status == kernel.ERR_NONFINITE:

@@ -54,14 +54,15 @@ def _wall_geometry(w, x, y, box_y, width, radius):
 
 @helper
 def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
-                   nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v,
+                   nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v, vel_n, box_v_n,
                    advance, record, step, events, n_ev, error, n_touch,
-                   friction, rotation, count):
+                   friction, rotation, count, predict):
     """Gravity plus every contact force and torque; returns (status, event count).
 
     With advance the tangential springs integrate one step and touching flags (hence events)
     are updated; without it the forces of the current state are evaluated and nothing changes.
-    The last three flags are compile-time constants of the calling kernel (kernel_for): code a
+    With predict, the normal dashpots see vel_n and box_v_n (the velocities predicted at the
+    step) instead of vel and box_v. The last four flags are compile-time constants of the calling kernel (kernel_for): code a
     scene does not use is left out. With count, n_touch receives each disk's number of
     contacts (walls included), which lets the support protocol skip disks that touch nothing.
     """
@@ -104,7 +105,10 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                 ny = dy / r
                 vrx = vxi - vel[j, 0]
                 vry = vyi - vel[j, 1]
-                v_n = vrx * nx + vry * ny
+                if predict:
+                    v_n = (vel_n[i, 0] - vel_n[j, 0]) * nx + (vel_n[i, 1] - vel_n[j, 1]) * ny
+                else:
+                    v_n = vrx * nx + vry * ny
                 v_t = 0.0
                 if friction:
                     v_t = -vrx * ny + vry * nx
@@ -144,7 +148,10 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                     return ERR_OVERLAP, n_ev
                 vrx = vxi
                 vry = vyi - box_v
-                v_n = vrx * nx + vry * ny
+                if predict:
+                    v_n = vel_n[i, 0] * nx + (vel_n[i, 1] - box_v_n) * ny
+                else:
+                    v_n = vrx * nx + vry * ny
                 v_t = -vrx * ny + vry * nx - radius * wi if friction else 0.0
                 zeta = wall_zeta[i, w]
                 if advance and wall_touch[i, w] == 0:
@@ -183,7 +190,7 @@ class Features:
     rotation: bool = True  # spins and torques
     supports: bool = True  # the support protocol and the settle count
     events: bool = False  # contact and support events written to the buffers
-    predict: bool = True  # dashpots see the velocity predicted at the step, not the half step
+    predict: bool = True  # normal dashpots see the velocity predicted at the step, not the half step
 
 
 @functools.cache
@@ -196,7 +203,7 @@ def kernel_for(features: Features):
     def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
                   nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
                   ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
-                  events, sup_events, n_steps, error, n_touch, vel_pred, omega_pred):
+                  events, sup_events, n_steps, error, n_touch, vel_pred):
         """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
 
         With supports, the support protocol runs after every step (sim.supports). With
@@ -242,8 +249,8 @@ def kernel_for(features: Features):
             if counters[FORCES_VALID] == 0:
                 compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                                nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
-                               False, False, counters[STEP], events, n_ev, error, n_touch,
-                               friction, rotation, track)
+                               vel, clock[BOX_V], False, False, counters[STEP], events, n_ev, error,
+                               n_touch, friction, rotation, track, False)
                 counters[FORCES_VALID] = 1
             moved2 = 0.0
             for i in range(n):
@@ -251,6 +258,11 @@ def kernel_for(features: Features):
                 vel[i, 1] += half * force[i, 1] * inv_m
                 pos[i, 0] += dt * vel[i, 0]
                 pos[i, 1] += dt * vel[i, 1]
+                if predict:
+                    # The velocity at the new step, to second order (Groot and Warren's modified
+                    # velocity Verlet with lambda = 1), for the normal dashpots (see below).
+                    vel_pred[i, 0] = vel[i, 0] + half * force[i, 0] * inv_m
+                    vel_pred[i, 1] = vel[i, 1] + half * force[i, 1] * inv_m
                 if rotation:
                     omega[i] += half * torque[i] * inv_i
                     angle[i] += dt * omega[i]
@@ -260,29 +272,18 @@ def kernel_for(features: Features):
             step = counters[STEP] + 1
             clock[TIME] += dt
             clock[BOX_Y], clock[BOX_V] = box_height(motion, clock[TIME])
-            if predict:
-                # The half-step velocity lags the step by dt/2, which a dashpot turns into a
-                # first-order error (a mass change of gamma dt / 2: -7% of e_n at dt = 1e-4);
-                # the previous force predicts the velocity at the step to second order
-                # (Groot and Warren's modified velocity Verlet with lambda = 1).
-                for i in range(n):
-                    vel_pred[i, 0] = vel[i, 0] + half * force[i, 0] * inv_m
-                    vel_pred[i, 1] = vel[i, 1] + half * force[i, 1] * inv_m
-                    if rotation:
-                        omega_pred[i] = omega[i] + half * torque[i] * inv_i
-                box_v_dash = clock[BOX_V]
-                v_dash = vel_pred
-                w_dash = omega_pred
-            else:
-                # LAMMPS's choice: the dashpots see the half-step velocities, the box's too.
-                box_v_dash = box_height(motion, clock[TIME] - half)[1]
-                v_dash = vel
-                w_dash = omega
-            status, n_ev = compute_forces(pos, v_dash, w_dash, force, torque, wall_zeta, wall_touch,
+            # The dashpots see the disks' half-step velocities, so they see the box's too ...
+            box_v_half = box_height(motion, clock[TIME] - half)[1]
+            # ... except that with predict the normal ones see vel_pred: the half step lags by
+            # dt/2, which the normal dashpot turns into a first-order error (a mass lighter by
+            # gamma_n dt / 2: -7% of e_n at dt = 1e-4). The prediction halves that dashpot's
+            # stability limit, which the tangential dashpots, whose fastest mode is about three
+            # times faster, could not afford (sim.scene.max_stable_dt).
+            status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                                           nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
-                                          clock[BOX_Y], box_v_dash, True, record, step,
-                                          events, n_ev, error, n_touch,
-                                          friction, rotation, track)
+                                          clock[BOX_Y], box_v_half, vel_pred, clock[BOX_V], True, record,
+                                          step, events, n_ev, error, n_touch,
+                                          friction, rotation, track, predict)
             counters[STEP] = step
             if status != DONE:
                 return status, s + 1, n_ev, n_sup

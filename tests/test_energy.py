@@ -1,27 +1,14 @@
 """Without damping and friction, velocity Verlet conserves energy to O(dt^2)."""
 import numpy as np
 
-import sim
-
-
-def _max_energy_error(dt: float, seed: int, duration: float = 2.0) -> float:
-    scene = sim.Scene(n_particles=40, box_width=8.0, fill_height=12.0, gamma_n=0.0, gamma_s=0.0,
-                      mu=0.0, dt=dt, seed=seed)
-    s = sim.Simulation.random(scene)
-    e0 = s.kinetic_energy() + s.potential_energy()
-    every = int(round(0.01 / dt))  # sample at the same times for every dt
-    errors = []
-    for _ in range(int(round(duration / 0.01))):
-        s.run(every)
-        errors.append(s.kinetic_energy() + s.potential_energy() - e0)
-    return float(np.max(np.abs(errors)) / e0)
+from pipeline.accuracy import energy_error
 
 
 def test_energy_error_scales_with_dt_squared():
     dts = np.array([2e-4, 1e-4, 5e-5, 2.5e-5])
     # Each collision adds an error whose size depends on where in a step the contact starts
     # and ends, so one run's error is noisy; the mean over six beds is not.
-    errors = np.array([np.mean([_max_energy_error(dt, seed) for seed in range(6)]) for dt in dts])
+    errors = np.array([np.mean([energy_error(dt, seed) for seed in range(6)]) for dt in dts])
     slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]
     # Second order means slope 2; the spread of six beds moves the fit by about 0.2.
     assert 1.6 < slope < 2.4, (slope, errors)
