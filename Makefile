@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
-	$(BIN)/arches bench
+	$(BIN)/arches bench --write docs/benchmarks.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info

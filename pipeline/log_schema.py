@@ -10,7 +10,7 @@
 
 log_time is the simulation time since the start of the bed in nanoseconds, the time unit
 sqrt(d/g) counting as one second. Bulk batches are protobuf with packed fixed-width fields
-(pipeline/protobuf.py; benchmarks/log_overhead.py measures the cost), small messages JSON.
+(pipeline/protobuf.py; `arches bench --only log` measures the cost), small messages JSON.
 A reader refuses a log whose format version is newer than FORMAT_VERSION.
 """
 from __future__ import annotations

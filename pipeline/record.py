@@ -9,6 +9,7 @@ a bed whose log was cut short is continued from its last complete tap, bit for b
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import time
 from dataclasses import dataclass, field
@@ -176,6 +177,9 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
         sink.sim = sim
         _write_progress(task, first, None, t_start)
         for spec in task.schedule[first:]:
+            if _coordinator_gone():
+                status = f"stopped at tap {spec.tap}: the coordinating process is gone"
+                break
             t0 = time.perf_counter()
             amplitude = spec.gamma / p.omega**2
             writer.tap(sim.time, event="started", tap=spec.tap, phase=spec.phase, branch=spec.branch,
@@ -188,6 +192,8 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
                     sim.set_box_motion(SineTap(amplitude=amplitude, t_start=sim.time, omega=p.omega))
 
                 def progress(s: Simulation, tap=spec.tap):
+                    if _coordinator_gone():
+                        raise _Orphaned
                     if p.frames_every:
                         _frame(writer, s, tap)
                     if on_progress is not None:
@@ -199,6 +205,9 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
                 except SimulationError as exc:
                     status = f"failed at tap {spec.tap}: {exc}"
                     break
+                except _Orphaned:
+                    status = f"stopped in tap {spec.tap}: the coordinating process is gone"
+                    break
                 sim.set_box_motion(None)
                 settled = result.settled
             entry = _save(writer, sim, spec, amplitude, settled, sim.step - start_step)
@@ -209,6 +218,18 @@ def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
                 on_tap(entry)
     done = first + len(saved)
     return BedOutcome(task.bed, status, done, saved)
+
+
+class _Orphaned(Exception):
+    """The worker's coordinating process died (killed `arches record`)."""
+
+
+def _coordinator_gone() -> bool:
+    """True in a worker process whose parent has died. A killed `arches record` would otherwise
+    leave its workers writing their logs to the end of the bed, under a later `--resume`; they
+    stop within one progress interval instead (the log keeps every complete tap)."""
+    parent = multiprocessing.parent_process()
+    return parent is not None and not parent.is_alive()
 
 
 def _write_progress(task: BedTask, taps_done: int, entry: SavedTap | None, t_start: float) -> None:

@@ -155,6 +155,28 @@ def test_killed_runs_resume_to_the_uninterrupted_result(tmp_path):
     assert _replayed(out) == expected
 
 
+def test_killing_the_coordinator_stops_its_workers(tmp_path):
+    config = tmp_path / "exp.toml"
+    config.write_text(CONFIG.format(beds=1, cycles=1).replace("constant_taps = 2", "constant_taps = 500"))
+    out = tmp_path / "rec"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "record", "--config", str(config),
+                             "--out", str(out), "--workers", "2", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    constant = out / "bed-001.mcap"  # 500 taps: minutes of work once it has started
+    deadline = time.monotonic() + 600
+    while not (constant.exists() and constant.stat().st_size > 20_000) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert constant.exists(), "the constant-Gamma bed never started"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    # A worker looks for its coordinator every 50,000 steps, a fraction of a second for 48
+    # disks: after 5 s no log may grow any more (without the check they grew for minutes).
+    time.sleep(5)
+    sizes = {log: log.stat().st_size for log in out.glob("bed-*.mcap")}
+    time.sleep(5)
+    assert {log: log.stat().st_size for log in out.glob("bed-*.mcap")} == sizes
+
+
 def _soften_bed(monkeypatch, index: int) -> None:
     """Make one bed of every experiment blow up: springs so soft that impacts sink 0.2 d deep."""
     from dataclasses import replace
@@ -189,3 +211,15 @@ def test_a_constant_run_whose_parent_failed_is_reported_not_raised(tmp_path, mon
     status = {o.bed: o.status for o in outcomes}
     assert status[1] == status[3] == "complete"
     assert "overlaps" in status[0] and "cannot start from its parent" in status[2]
+
+
+def test_the_fast_preset_is_the_paper_protocol_on_a_longer_step():
+    from dataclasses import replace
+
+    fast, paper = load_preset("fast"), load_preset("paper")
+    # Only dt and the settle criterion differ, and the criterion is the paper's in time
+    # (10^4 steps of 1e-4); 3333 steps of 3e-4 round it to within 0.01%.
+    assert replace(fast.protocol, settle_steps=paper.protocol.settle_steps) == paper.protocol
+    assert fast.scene == paper.scene.replace(dt=fast.scene.dt) and fast.scene.dt > paper.scene.dt
+    assert fast.protocol.settle_steps * fast.scene.dt == pytest.approx(
+        paper.protocol.settle_steps * paper.scene.dt, rel=1e-3)

@@ -1,0 +1,395 @@
+"""Growth benchmark: cost per particle-step and peak memory from 512 to 32,768 disks.
+
+Every per-step loop of the simulator runs over the disks or over their few neighbours, so the
+cost per particle-step should stay flat and memory should grow by a fixed number of bytes per
+disk as beds get bigger. This measures both on beds 1, 4, 16 and 64 times the reference scene,
+wider and taller (kx copies side by side, ky on top of each other), same parameters.
+
+- Falling phase: the first FALL_STEPS steps from the random start of that size (the fill
+  fraction of the reference, 512 disks in 13.91 x 100 d). Short runs are repeated from the same
+  start, so every size is timed over the same stretch of the fall, in statistically the same state.
+- Dense bed: the reference bed, deposited once, copied kx times side by side and ky times on
+  top of each other, relaxed, then its disks relabelled in random order, the order a deposit of
+  that size leaves them in (the placement is random and nothing reorders disks). A stack keeps
+  compacting long after it is built (see RELAX_TIME), so the full run also times the same
+  numbers of disks in beds one copy tall, which come to rest, and the largest beds with their
+  disks sorted by position.
+- Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
+  process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
+  so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
+  is that of the dense bed's process, which builds one Simulation. The falling bed's process
+  builds one per timed run: memory a freed Simulation leaves behind is handed to the next one
+  zeroed, which makes all of its reserved buffers resident, so that peak is shown apart.
+
+Times are CPU seconds of the process that runs the bed (the machine may be shared, and wall
+time counts the other processes' work too), best of interleaved rounds: each round times
+every bed once, so drifts of the machine hit all sizes alike.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.deposit import deposit
+from sim import Scene, Simulation, max_stable_dt
+from tracker.events import UNDEFINED
+
+SIZES = ((1, 1), (2, 2), (4, 4), (8, 8))  # (copies side by side, copies stacked): 512 .. 32,768
+QUICK_SIZES = SIZES[:3]
+FALL_STEPS = 1000  # 0.1 sqrt(d/g) from the start: the disks are still in flight, few collide
+# One timed run of any bed: ~1 s of falling; a dense step costs about 3 times more per disk.
+FALL_PARTICLE_STEPS = 32_768 * FALL_STEPS
+DENSE_PARTICLE_STEPS = FALL_PARTICLE_STEPS // 3
+STACK_GAP = 0.01  # d between a copy and the one below it, at their closest disks
+# A stacked copy's flat bottom falls onto the rough top of the copy below and the stack
+# compacts: 5000 steps after stacking, only a third of a 4 x 4 bed's disks are held by two
+# supports (92% in the deposit). Each bed relaxes this long at the largest dt the scene accepts,
+# then RESETTLE_STEPS at the reference dt in the process that times it. Measured: a 4 x 4 stack
+# comes to rest (kinetic energy below 1e-5 m g d per disk) after about 10 sqrt(d/g), an 8 x 8
+# one is still moving after 12; a bed one copy tall settles within a few sqrt(d/g).
+RELAX_TIME = 4.0  # sqrt(d/g)
+RESETTLE_STEPS = 2000
+CHUNK = 500  # steps between draining the recorded events, so that they do not pile up
+SPAWN = multiprocessing.get_context("spawn")  # a fresh interpreter: its peak RSS is its own
+
+
+def bench_growth(quick: bool = False) -> None:
+    """Print the growth tables (quick: up to 8,192 disks, two rounds, no control beds)."""
+    sizes = QUICK_SIZES if quick else SIZES
+    one_tall = [] if quick else [(kx * ky, 1) for kx, ky in sizes if ky > 1]
+    largest = sizes[-1]
+    rounds = 2 if quick else 3
+    print("### Growth: 512 to 32,768 disks")
+    print()
+    # Events on, as in every timed run, so that all runs use the kernel the deposit compiles.
+    bed = Simulation.random(Scene(), events=True)
+    deposit(bed)
+    with tempfile.TemporaryDirectory() as tmp:
+        dense = sorted(set(sizes) | set(one_tall), key=lambda s: -s[0] * s[1])  # largest first: balanced
+        with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
+            paths = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
+        jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
+        jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "random"} for size in dense]
+        if not quick:
+            jobs += [{"kind": "falling", "size": largest, "order": "by cell"},
+                     {"kind": "dense", "size": largest, "path": paths[largest], "order": "by cell"}]
+        baseline_kib = _baseline_kib()
+        results = _measure(jobs, rounds)
+    _print_method(rounds)
+    _print_growth(results, sizes, baseline_kib)
+    _print_conditions(results, sizes)
+    if not quick:
+        _print_one_tall(results, sizes, baseline_kib)
+        _print_orders(results, largest)
+
+
+# -- beds --
+
+def _scene(kx: int, ky: int) -> Scene:
+    """The reference scene kx times wider with kx * ky times the disks, fill fraction kept."""
+    ref = Scene()
+    n, width = ref.n_particles * kx * ky, ref.box_width * kx
+    fraction = ref.n_particles / ((ref.box_width - ref.diameter) * (ref.fill_height - ref.diameter))
+    fill_height = ref.diameter + n / (fraction * (width - ref.diameter))
+    return ref.replace(n_particles=n, box_width=width, fill_height=fill_height)
+
+
+def _stack_lift(bed: np.ndarray, diameter: float) -> float:
+    """Smallest lift of a copy of bed that clears bed itself by STACK_GAP."""
+    y = bed[:, 1]
+    top, bottom = bed[y > y.max() - 3 * diameter], bed[y < y.min() + 3 * diameter]
+    dx = top[:, None, 0] - bottom[None, :, 0]
+    dy = top[:, None, 1] - bottom[None, :, 1]
+    near = np.abs(dx) < diameter
+    return float(np.max(dy[near] + np.sqrt(diameter**2 - dx[near] ** 2))) + STACK_GAP
+
+
+def _tiled(bed: np.ndarray, kx: int, ky: int) -> np.ndarray:
+    """ky copies of bed stacked, kx such columns side by side with every other one mirrored:
+    the disks that met a side wall in one column meet their own mirror images in the next."""
+    ref = Scene()
+    lift = _stack_lift(bed, ref.diameter)
+    column = np.concatenate([bed + [0.0, lift * r] for r in range(ky)])
+    mirrored = np.c_[ref.box_width - column[:, 0], column[:, 1]]
+    return np.concatenate([(mirrored if c % 2 else column) + [ref.box_width * c, 0.0] for c in range(kx)])
+
+
+def _write_dense_bed(tmp: str, bed: np.ndarray, kx: int, ky: int) -> str:
+    """Relax the tiled bed and save its checkpoint; returns the file."""
+    scene = _scene(kx, ky)
+    fast = scene.replace(dt=max_stable_dt(scene))  # preparation only; every timed run uses scene.dt
+    sim = Simulation(fast, _tiled(bed, kx, ky), events=True)
+    for _ in range(0, round(RELAX_TIME / fast.dt), CHUNK):
+        sim.run(CHUNK)
+        sim.take_events()
+    path = Path(tmp) / f"dense-{kx}x{ky}.npz"
+    np.savez(path, **sim.checkpoint())
+    return str(path)
+
+
+def _order(positions: np.ndarray, order: str, cell: float) -> np.ndarray:
+    """new -> old disk index: random, as placed, or by cell column (cell wide) then height."""
+    if order == "random":
+        return np.random.default_rng(0).permutation(len(positions))
+    if order == "as placed":
+        return np.arange(len(positions))
+    return np.lexsort((positions[:, 1], np.floor(positions[:, 0] / cell)))
+
+
+def _relabelled(state: dict, perm: np.ndarray) -> dict:
+    """The same checkpoint with disk perm[k] renamed k: per-disk rows reordered, and the disk
+    indices in supports and touching pairs renamed (each pair kept as i < j; its tangential
+    spring is symmetric in i and j). The run it continues differs only by rounding."""
+    n = len(perm)
+    new = np.empty(n, np.int64)
+    new[perm] = np.arange(n)
+    out = {key: value[perm] if not key.startswith("pair_") and value.ndim and len(value) == n else value
+           for key, value in state.items()}
+    for key in ("n_left", "n_right"):
+        out[key] = np.where(out[key] >= 0, new[np.maximum(out[key], 0)], out[key])
+    i, j = new[state["pair_i"]], new[state["pair_j"]]
+    out["pair_i"], out["pair_j"] = np.minimum(i, j), np.maximum(i, j)
+    return out
+
+
+class _FallingBed:
+    """The random start of a bed; each timed run replays its first FALL_STEPS steps."""
+
+    def __init__(self, kx: int, ky: int, order: str):
+        self.scene = _scene(kx, ky)
+        start = Simulation.random(self.scene)
+        perm = _order(start.positions, order, self.scene.diameter + self.scene.skin)
+        self.start = start.positions[perm], start.velocities[perm]
+        self.repeats = max(1, FALL_PARTICLE_STEPS // (self.scene.n_particles * FALL_STEPS))
+        self.rebuilds = self.steps = 0  # over every timed run
+        self.built = 1  # Simulations, one after another
+
+    def describe(self) -> dict:
+        return {"fill_height": self.scene.fill_height}
+
+    def time_run(self) -> dict:
+        seconds = 0.0
+        for _ in range(self.repeats):
+            sim = Simulation(self.scene, *self.start, events=True)
+            t0 = time.process_time()
+            sim.run(FALL_STEPS)
+            seconds += time.process_time() - t0
+            sim.take_events()
+            self.rebuilds += sim.n_rebuilds
+        self.built += self.repeats
+        self.steps += self.repeats * FALL_STEPS
+        return {"seconds": seconds, "steps": self.repeats * FALL_STEPS}
+
+    def state(self) -> dict:
+        return {"rebuilds_per_1000": 1000 * self.rebuilds / self.steps, "built": self.built}
+
+
+class _DenseBed:
+    """A relaxed tiled bed, relabelled and resettled at the reference dt."""
+
+    def __init__(self, kx: int, ky: int, path: str, order: str):
+        scene = _scene(kx, ky)
+        state = dict(np.load(path))
+        perm = _order(state["positions"], order, scene.diameter + scene.skin)
+        self.sim = Simulation.from_checkpoint(scene, _relabelled(state, perm), events=True)
+        for _ in range(0, RESETTLE_STEPS, CHUNK):
+            self.sim.run(CHUNK)
+            self.sim.take_events()
+        self.steps = max(1, DENSE_PARTICLE_STEPS // scene.n_particles)
+        self.start = self.sim.step, self.sim.n_rebuilds
+
+    def describe(self) -> dict:
+        return {"height": float(self.sim.positions[:, 1].max()) + self.sim.scene.radius}
+
+    def time_run(self) -> dict:
+        t0 = time.process_time()
+        self.sim.run(self.steps)
+        seconds = time.process_time() - t0
+        self.sim.take_events()
+        return {"seconds": seconds, "steps": self.steps}
+
+    def state(self) -> dict:
+        sim, n = self.sim, self.sim.scene.n_particles
+        steps, rebuilds = sim.step - self.start[0], sim.n_rebuilds - self.start[1]
+        contacts = sim.contacts()
+        return {"rebuilds_per_1000": 1000 * rebuilds / steps, "ke": sim.kinetic_energy() / n,
+                "z": 2.0 * len(contacts) / n,
+                "two_supports": float(np.mean((sim.n_left != UNDEFINED) & (sim.n_right != UNDEFINED))),
+                "max_overlap": float(contacts["overlap"].max())}
+
+
+class _Baseline:
+    """What every bed's process holds anyway: interpreter, numpy, the simulator's kernels."""
+
+    def __init__(self):
+        Simulation.random(Scene(), events=True).run(10).take_events()
+
+    def describe(self) -> dict:
+        return {}
+
+    def state(self) -> dict:
+        return {}
+
+
+# -- processes: one bed each, so that each reports its own peak memory --
+
+def _peak_kib() -> int:
+    """This process's peak RSS in KiB (VmHWM). Not ru_maxrss: Linux carries the parent's peak
+    into a child across fork and exec, so every spawned child would report at least that."""
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+
+
+def _child(conn, job: dict) -> None:
+    if job["kind"] == "baseline":
+        bed = _Baseline()
+    elif job["kind"] == "falling":
+        bed = _FallingBed(*job["size"], job["order"])
+    else:
+        bed = _DenseBed(*job["size"], job["path"], job["order"])
+    conn.send(bed.describe())
+    while conn.recv() == "time":
+        conn.send(bed.time_run())
+    peak = _peak_kib()  # before state(): contacts() builds tables that no run needs
+    conn.send(dict(bed.state(), peak_kib=peak))
+
+
+class _Worker:
+    """A spawned process holding one bed."""
+
+    def __init__(self, job: dict):
+        self.job = job
+        self.conn, child = SPAWN.Pipe()
+        self.process = SPAWN.Process(target=_child, args=(child, job))
+        self.process.start()
+
+    def ready(self) -> dict:
+        return self._recv()
+
+    def time_run(self) -> dict:
+        self.conn.send("time")
+        return self._recv()
+
+    def finish(self) -> dict:
+        self.conn.send("stop")
+        out = self._recv()
+        self.process.join()
+        return out
+
+    def _recv(self) -> dict:
+        try:
+            return self.conn.recv()
+        except EOFError:
+            raise RuntimeError(f"the process of {self.job} died (its traceback is above)") from None
+
+
+def _baseline_kib() -> int:
+    worker = _Worker({"kind": "baseline"})
+    worker.ready()
+    return worker.finish()["peak_kib"]
+
+
+def _measure(jobs: list[dict], rounds: int) -> list[dict]:
+    """Each job's bed in its own process: what it built, its fastest of `rounds` timed runs
+    (one run of every bed per round) and its state and peak RSS at the end."""
+    workers = [_Worker(job) for job in jobs]  # building is not timed, so all build at once
+    built = [w.ready() for w in workers]
+    runs = [[w.time_run() for w in workers] for _ in range(rounds)]
+    best = [min(per_bed, key=lambda r: r["seconds"] / r["steps"]) for per_bed in zip(*runs)]
+    return [dict(w.job, **b, **run, **w.finish()) for w, b, run in zip(workers, built, best)]
+
+
+# -- tables --
+
+def _disks(result: dict) -> int:
+    kx, ky = result["size"]
+    return kx * ky * Scene().n_particles
+
+
+def _ns(result: dict) -> float:
+    return 1e9 * result["seconds"] / (result["steps"] * _disks(result))
+
+
+def _find(results: list[dict], kind: str, size: tuple[int, int], order: str) -> dict:
+    return next(r for r in results if (r["kind"], r["size"], r["order"]) == (kind, size, order))
+
+
+def _box(result: dict) -> str:
+    return f"{Scene().box_width * result['size'][0]:.2f} x {result['height']:.1f}"
+
+
+def _memory(result: dict, baseline_kib: int) -> str:
+    """Peak RSS, the part above the baseline, and that per disk."""
+    above = result["peak_kib"] - baseline_kib
+    return f"{result['peak_kib'] / 1024:.1f} | {above / 1024:.1f} | {above * 1024 / _disks(result):,.0f}"
+
+
+def _print_method(rounds: int) -> None:
+    print(f"Each bed runs alone in its own spawned process, supports and events on. Falling: the first "
+          f"{FALL_STEPS} steps from the random start of that size (fill fraction of the reference scene). "
+          f"Dense: the deposited reference bed stacked ky high and kx wide (every other column mirrored), "
+          f"relaxed {RELAX_TIME:g} sqrt(d/g) at the largest stable dt and {RESETTLE_STEPS} steps at "
+          f"dt = {Scene().dt:g}, disks relabelled in random order. ns per particle-step in CPU time, the best "
+          f"of {rounds} interleaved rounds of {FALL_PARTICLE_STEPS / 1e6:.0f} million (falling) or "
+          f"{DENSE_PARTICLE_STEPS / 1e6:.0f} million (dense) particle-steps. Peak RSS (VmHWM) is that of the "
+          f"dense bed's process (it loads the relaxed bed, relabels it and runs it); the baseline is a "
+          f"process that imports the simulator and runs 512 disks for 10 steps.")
+    print()
+
+
+def _print_growth(results: list[dict], sizes, baseline_kib: int) -> None:
+    print(f"| disks | box (width x bed height, d) | falling ns per particle-step | dense ns per particle-step "
+          f"| peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) | bytes per disk |")
+    print("|---|---|---|---|---|---|---|")
+    for size in sizes:
+        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "random")
+        print(f"| {_disks(d):,} | {_box(d)} | {_ns(f):.1f} | {_ns(d):.1f} | {_memory(d, baseline_kib)} |")
+    print()
+
+
+def _print_conditions(results: list[dict], sizes) -> None:
+    print("What the timed runs went through (rebuilds over all rounds; the dense state at the end):")
+    print()
+    print("| disks | falling: fill height (d), Verlet rebuilds per 1000 steps, Simulations built one after "
+          "another, peak RSS (MiB) | dense: rebuilds per 1000 steps, kinetic energy per disk (m g d), contacts "
+          "per disk, share held by two supports, largest overlap (d) |")
+    print("|---|---|---|")
+    for size in sizes:
+        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "random")
+        print(f"| {_disks(d):,} | {f['fill_height']:.1f}, {f['rebuilds_per_1000']:.1f}, {f['built']}, "
+              f"{f['peak_kib'] / 1024:.1f} | {d['rebuilds_per_1000']:.2f}, {d['ke']:.1e}, {d['z']:.2f}, "
+              f"{d['two_supports']:.2f}, {d['max_overlap']:.4f} |")
+    print()
+
+
+def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
+    print("Control: the same numbers of disks in dense beds one copy tall (kx * ky copies side by side), "
+          "which come to rest, disks in random order:")
+    print()
+    print(f"| disks | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
+          f"| share held by two supports | peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) "
+          f"| bytes per disk |")
+    print("|---|---|---|---|---|---|---|---|")
+    for kx, ky in sizes:
+        d = _find(results, "dense", (kx * ky, 1), "random")
+        print(f"| {_disks(d):,} | {_box(d)} | {_ns(d):.1f} | {d['ke']:.1e} | {d['two_supports']:.2f} "
+              f"| {_memory(d, baseline_kib)} |")
+    print()
+
+
+def _print_orders(results: list[dict], largest: tuple[int, int]) -> None:
+    cell = Scene().diameter + Scene().skin
+    rows = (("random (as placed, as a deposit leaves them)", "as placed", "random"),
+            (f"by cell column ({cell:g} d wide), then height", "by cell", "by cell"))
+    n = largest[0] * largest[1] * Scene().n_particles
+    print(f"The {n:,}-disk beds, same states, with their disks stored in another order:")
+    print()
+    print("| disk order | falling ns per particle-step | dense ns per particle-step | dense peak RSS (MiB) |")
+    print("|---|---|---|---|")
+    for label, falling, dense in rows:
+        f, d = _find(results, "falling", largest, falling), _find(results, "dense", largest, dense)
+        print(f"| {label} | {_ns(f):.1f} | {_ns(d):.1f} | {d['peak_kib'] / 1024:.1f} |")
