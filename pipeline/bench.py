@@ -180,8 +180,9 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
             s.take_events()
     base = rates["no supports, no events"]
     print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps:")
+    print()
     for name, rate in rates.items():
-        print(f"  {name:24s} {rate:9,.0f} steps/s  ({rate / base:.3f} of the plain run)")
+        print(f"- {name}: {rate:,.0f} steps/s ({rate / base:.3f} of the plain run)")
 
 
 def bench_features(scene: Scene, quick: bool) -> None:
@@ -317,21 +318,22 @@ def bench_logging(scene: Scene, quick: bool) -> None:
     steps = sum(t.settle_steps for t in saved)
     plain, logged = min(plain_s), min(logged_s)
     print(f"logging: deposit + 1 tap at Gamma 1 ({steps:,} steps), {rounds} interleaved rounds:")
-    print(f"  unlogged {plain:.2f} s (runs: {', '.join(f'{t:.2f}' for t in plain_s)})")
-    print(f"  logged   {logged:.2f} s (runs: {', '.join(f'{t:.2f}' for t in logged_s)}), every topic on")
+    print()
+    print(f"- unlogged {plain:.2f} s (runs: {', '.join(f'{t:.2f}' for t in plain_s)})")
+    print(f"- logged   {logged:.2f} s (runs: {', '.join(f'{t:.2f}' for t in logged_s)}), every topic on")
     ratios = sorted(b / a for a, b in zip(plain_s, logged_s))
     # Each round runs both back to back, so the machine's slow spells hit a pair alike: the
     # median of the paired ratios is the robust figure, fastest against fastest the optimistic one.
-    print(f"  overhead of logging: median of the paired rounds {100 * (ratios[len(ratios) // 2] - 1):+.1f}%, "
+    print(f"- overhead of logging: median of the paired rounds {100 * (ratios[len(ratios) // 2] - 1):+.1f}%, "
           f"fastest against fastest {100 * (logged / plain - 1):+.1f}%")
     deposit, tap = result.taps
-    print(f"  events: deposit {deposit.events:,}, tap {tap.events:,}; log {size / 1024:,.0f} KiB: deposit "
+    print(f"- events: deposit {deposit.events:,}, tap {tap.events:,}; log {size / 1024:,.0f} KiB: deposit "
           f"{saved[0].log_offset / 1024:,.0f} KiB, tap {(saved[1].log_offset - saved[0].log_offset) / 1024:,.0f} KiB")
     rate = result.events / replay
-    print(f"  replay: {rate:,.0f} events/s; the tap replays in {tap.events / rate:.3f} s against "
+    print(f"- replay: {rate:,.0f} events/s; the tap replays in {tap.events / rate:.3f} s against "
           f"{saved[1].wall_seconds:.2f} s to simulate and log it ({saved[1].wall_seconds * rate / tap.events:,.0f}x)")
     n_conf = len(result.taps)
-    print(f"  replay to tables: {n_conf / tables_dynamic:.1f} saved configurations/s without the static criteria, "
+    print(f"- replay to tables: {n_conf / tables_dynamic:.1f} saved configurations/s without the static criteria, "
           f"{n_conf / tables_static:.1f} with them")
 
 
@@ -438,6 +440,7 @@ def bench_view(quick: bool) -> None:
     scene = Scene(n_particles=64, box_width=8.0, fill_height=20.0)
     sizes = (20,) if quick else (100, 1000)
     print("view: .rrd from logs of a 64-disk bed tapped at Gamma 1 (recording them is not timed)")
+    print()
     with tempfile.TemporaryDirectory() as tmp:
         for taps in sizes:
             log = Path(tmp) / f"taps-{taps}" / "bed-000.mcap"
@@ -447,5 +450,5 @@ def bench_view(quick: bool) -> None:
             info = write_rrd(log, log.with_suffix(".rrd"))
             wall = time.perf_counter() - t0
             size = info["path"].stat().st_size
-            print(f"  {taps + 1} saved configurations: {wall:.2f} s to convert, "
+            print(f"- {taps + 1} saved configurations: {wall:.2f} s to convert, "
                   f"{size / 1024:,.0f} KiB ({size / (taps + 1) / 1024:.1f} KiB per configuration)", flush=True)

@@ -62,9 +62,10 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
     With advance the tangential springs integrate one step and touching flags (hence events)
     are updated; without it the forces of the current state are evaluated and nothing changes.
     With predict, the normal dashpots see vel_n and box_v_n (the velocities predicted at the
-    step) instead of vel and box_v. The last four flags are compile-time constants of the calling kernel (kernel_for): code a
-    scene does not use is left out. With count, n_touch receives each disk's number of
-    contacts (walls included), which lets the support protocol skip disks that touch nothing.
+    step) instead of vel and box_v. The last four flags are compile-time constants of the
+    calling kernel (kernel_for): code a scene does not use is left out. With count, n_touch
+    receives each disk's number of contacts (walls included), which lets the support protocol
+    skip disks that touch nothing.
     """
     n = pos.shape[0]
     radius = p[RADIUS]
