@@ -65,10 +65,10 @@ def _settled_copy(scene: Scene, bed: Simulation, events: bool = False, supports:
     return sim
 
 
-GROUPS = ("sim", "features", "log", "taps", "view", "lammps", "accuracy", "growth", "stress")
 TITLES = {"sim": "Simulator speed", "features": "Paying only for what a scene uses", "log": "Logging and replay",
           "taps": "Tapping experiments", "view": "Rerun recordings", "lammps": "Peer comparison: LAMMPS",
           "accuracy": "Run time against error", "growth": "Growth: 512 to 32,768 disks", "stress": "Stress tests"}
+GROUPS = tuple(TITLES)
 
 
 def run_benchmarks(quick: bool = False, skins=None, only=None, write: Path | None = None) -> int:
@@ -388,8 +388,8 @@ def bench_taps(scene: Scene, quick: bool) -> None:
                f"{quick_row[0]:,.0f}" if quick_row else "-", f"{quick_row[1]:.2f}" if quick_row else "-"]
         print(f"| {key[0]:g} | {key[1]} | " + " | ".join(row) + " |")
     print()
-    for preset in ("paper", "fast"):
-        one, two, taps = _project(load_preset(preset).protocol, saved[preset, 2])
+    for preset, measured in (("paper", "paper"), ("fast", "fast"), ("figures", "paper")):
+        one, two, taps = _project(load_preset(preset).protocol, saved[measured, 2])
         print(f"- projected `{preset}` preset ({taps}), from the seconds per tap with both workers busy: "
               f"{two / 3600:.2f} h on two workers ({one / 3600:.2f} h of one worker's time)")
 
@@ -405,8 +405,9 @@ def _per_gamma(entries) -> dict:
 
 
 def _project(paper, saved) -> tuple[float, float, str]:
-    """Seconds of one bed's ramp and constant runs, on one worker and scheduled on two: each
-    constant run starts when the ramp reaches its Gamma; seconds per tap interpolated in Gamma."""
+    """Seconds of a preset's beds on one worker, and scheduled on two as run_experiment runs
+    them: each bed's ramp on the first free worker, each constant run on the first free worker
+    once its parent has saved its start; seconds per tap interpolated in Gamma."""
     from pipeline.protocols import annealing_schedule, branch_tap
 
     taps = [e for e in saved if e.phase != "deposit"]
@@ -416,17 +417,20 @@ def _project(paper, saved) -> tuple[float, float, str]:
     schedule = annealing_schedule(paper)
     per_tap = np.interp([t.gamma for t in schedule[1:]], gammas, seconds)
     ends = deposit + np.concatenate([[0.0], np.cumsum(per_tap)])  # time at which tap k is saved
-    free = [ends[-1], 0.0]  # worker 0 runs the ramp; worker 1 is free
-    finish = ends[-1]
-    for gamma in sorted(paper.constant_gammas, key=lambda g: branch_tap(paper, g).tap):
-        length = paper.constant_taps * float(np.interp(gamma, gammas, seconds))
+    constant = {g: paper.constant_taps * float(np.interp(g, gammas, seconds)) for g in paper.constant_gammas}
+    free = [0.0, 0.0]
+    runs = []  # (ready, length) of every constant run
+    for _ in range(paper.beds):
         w = int(np.argmin(free))
-        free[w] = max(ends[branch_tap(paper, gamma).tap], free[w]) + length
-        finish = max(finish, free[w])
-    one_worker = ends[-1] + sum(paper.constant_taps * float(np.interp(g, gammas, seconds))
-                                for g in paper.constant_gammas)
-    described = f"{len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x {paper.constant_taps} constant taps"
-    return one_worker, finish, described
+        runs += [(free[w] + ends[branch_tap(paper, g).tap], length) for g, length in constant.items()]
+        free[w] += ends[-1]
+    for ready, length in sorted(runs):
+        w = int(np.argmin(free))
+        free[w] = max(ready, free[w]) + length
+    one_worker = paper.beds * (ends[-1] + sum(constant.values()))
+    described = (f"{paper.beds} bed(s) x ({len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x "
+                 f"{paper.constant_taps} constant taps)")
+    return one_worker, max(free), described
 
 
 def bench_view(quick: bool) -> None:

@@ -246,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     dep.add_argument("--quiet", action="store_true", help="no progress lines")
     dep.set_defaults(func=cmd_deposit)
     record = sub.add_parser("record", help="run an experiment (deposit, taps, annealing), logging every event")
-    record.add_argument("--preset", help="quick, figures or paper (see README)")
+    record.add_argument("--preset", help="quick, figures, paper or fast (see README)")
     record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
     record.add_argument("--out", help="recording folder (default: recordings/NAME)")
     record.add_argument("--seed", type=int, help="seed of the first bed (overrides the scene's)")

@@ -9,12 +9,12 @@ At the Coulomb cap the tangential spring is rescaled so that the spring alone si
 cap, zeta = -F_t / k_s (the paper leaves this open; it is the usual Cundall-Strack choice and
 lets a sliding contact stick again as soon as the drive reverses).
 
-The dashpots see the velocity predicted at the step (sim/step.py), so the restitution
+The normal dashpots see the velocity predicted at the step (sim/step.py), so the restitution
 coefficient is that of the analytic spring-dashpot to second order in dt; the remaining error
 comes from where inside a step a contact opens and closes. Integrating the force over the
-closed part of a contact's first and last step was tried and measured: it converges for
-dt << 1e-4 but is worse at the dt that matter here (1.6% against 0.7% of e_n at dt = 2e-4,
-disk-disk), so the plain sample stays.
+closed part of a contact's first and last step was tried, measured once and removed: it
+converges for dt << 1e-4 but is worse at the dt that matter here (1.6% against 0.7% of e_n at
+dt = 2e-4, disk-disk), so the plain sample stays.
 """
 import math
 

@@ -155,9 +155,10 @@ def max_stable_dt(scene: Scene) -> float:
     if scene.k_s > 0:
         limits.append(math.pi * math.sqrt(tangential / scene.k_s) / MIN_STEPS_PER_CONTACT)
     # A disk feels all its dashpots at once: the fastest damping modes are those of the densest
-    # contact network, the triangular crystal. Eigenvalues of M^-1 D for a 12 x 12 patch: the
-    # normal dashpots' fastest rate is 2.94 times one disk-disk contact's, the tangential ones'
-    # (all disks spinning alike) 3.94 times; the infinite crystal's are 3 and 4.
+    # contact network, the triangular crystal. Eigenvalues of M^-1 D for a 12 x 12 patch
+    # (computed in tests/test_validation.py): the normal dashpots' fastest rate is 2.94 times
+    # one disk-disk contact's, the tangential ones' (all disks spinning alike) 3.94 times; the
+    # infinite crystal's are 3 and 4.
     normal_rate = 3.0 * scene.gamma_n / disk_disk
     tangential_rate = 4.0 * scene.gamma_s / tangential
     # A dashpot that sees the half-step velocity is stable while rate dt < 2; the predicted

@@ -120,3 +120,42 @@ def test_reference_toml_is_the_default_scene():
     path = Path(sim.__file__).parent / "scenes" / "reference.toml"
     assert load_scene(path) == sim.Scene() == sim.REFERENCE
     assert sim.Scene().k_s == pytest.approx(2.0 / 7.0 * 1e5)
+
+
+def _damping_rates(scene, rows=12):
+    """Largest eigenvalue of M^-1 D for the normal and the tangential dashpots of a
+    triangular crystal patch (every disk-disk contact of a rows x rows patch, no walls)."""
+    r, m, inertia = scene.radius, scene.mass, scene.inertia
+    xy = np.array([(c + 0.5 * (k % 2), k * np.sqrt(3) / 2) for k in range(rows) for c in range(rows)])
+    n = len(xy)
+    normal, tangential = np.zeros((3 * n, 3 * n)), np.zeros((3 * n, 3 * n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = xy[i] - xy[j]
+            if np.hypot(*d) < 1.001:
+                u = d / np.hypot(*d)
+                bn, bt = np.zeros(3 * n), np.zeros(3 * n)
+                bn[3 * i:3 * i + 2], bn[3 * j:3 * j + 2] = u, -u
+                bt[3 * i:3 * i + 2], bt[3 * j:3 * j + 2] = (-u[1], u[0]), (u[1], -u[0])
+                bt[3 * i + 2] = bt[3 * j + 2] = -r  # v_t = (v_i - v_j).t - R (w_i + w_j)
+                normal += scene.gamma_n * np.outer(bn, bn)
+                tangential += scene.gamma_s * np.outer(bt, bt)
+    w = np.tile([1 / np.sqrt(m), 1 / np.sqrt(m), 1 / np.sqrt(inertia)], n)
+    return [np.linalg.eigvalsh(w[:, None] * a * w[None, :]).max() for a in (normal, tangential)]
+
+
+def test_the_dt_limit_keeps_the_densest_beds_dashpots_stable():
+    # An independent computation of what sim.scene.max_stable_dt assumes: the fastest damping
+    # modes of the triangular crystal, the densest contact network of equal disks.
+    scene = sim.Scene()
+    rate_n, rate_t = _damping_rates(scene)
+    assumed_n = 3 * scene.gamma_n / (0.5 * scene.mass)
+    assumed_t = 4 * scene.gamma_s * (2 / scene.mass + 2 * scene.radius**2 / scene.inertia)
+    # The assumed rates bound the patch's and are its infinite-lattice values: within 3%.
+    assert rate_n <= assumed_n and rate_n > 0.97 * assumed_n
+    assert rate_t <= assumed_t and rate_t > 0.97 * assumed_t
+    dt = sim.max_stable_dt(scene)
+    # Explicit stability: the predicted normal dashpot needs rate dt < 1, a half-step one < 2.
+    assert rate_n * dt < 1 and rate_t * dt < 2
+    half = sim.Scene(dashpot_velocity="half_step")
+    assert rate_n * sim.max_stable_dt(half) < 2
