@@ -53,12 +53,13 @@ def build_pairs(pos, cutoff, width, old_start, old_j, old_zeta, old_touch,
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
             for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
                 c = gx * ny + gy
-                for k in range(count[c], count[c + 1]):
+                # Unsigned indices skip numba's negative-index wraparound (see sim.step).
+                for k in range(np.uint64(count[c]), np.uint64(count[c + 1])):
                     j = order[k]
                     if j <= i:
                         continue
-                    dx = xi - pos[j, 0]
-                    dy = yi - pos[j, 1]
+                    dx = xi - pos[np.uint64(j), 0]
+                    dy = yi - pos[np.uint64(j), 1]
                     if dx * dx + dy * dy < cut2:
                         if m >= cap:
                             return -1

@@ -30,6 +30,8 @@ Where the paper leaves a choice open, these deterministic rules apply:
 """
 import math
 
+import numpy as np
+
 from sim.jit import helper, kernel
 
 from tracker.events import SIDE_LEFT, SIDE_RIGHT, UNDEFINED, WALL
@@ -94,7 +96,10 @@ def _lower(pos, a, b):
 def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     """(c1): the contact on `side` of i that, with `first` on the other side, holds i up.
 
-    Lowest contact point wins; UNDEFINED if there is none.
+    Lowest contact point wins; UNDEFINED if there is none. A disk with one support runs this
+    every step, so the loop over i's neighbours evaluates every test without branching (they
+    are as good as random) and selects: the same tests and arithmetic as _touching, _side and
+    _above_chord, hence the same result.
     """
     best = UNDEFINED
     best_y = math.inf
@@ -103,16 +108,24 @@ def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
         if ok:
             best = WALL
             best_y = pos[i, 1]
-    for k in range(full_start[i], full_start[i + 1]):
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    d2 = 4.0 * radius * radius
+    fx, fy = _contact_point(pos, i, first, 0, width)
+    for k in range(np.uint64(full_start[i]), np.uint64(full_start[i + 1])):  # unsigned: see sim.step
         j = full_j[k]
-        if j == first or _side(pos, i, j) != side or not _touching(pos, i, j, 0, box_y, radius, width):
-            continue
-        ok = _above_chord(pos, i, j, first, width) if side < 0 else _above_chord(pos, i, first, j, width)
-        if ok:
-            y = 0.5 * (pos[i, 1] + pos[j, 1])
-            if y < best_y or (y == best_y and j < best):
-                best = j
-                best_y = y
+        xj = pos[np.uint64(j), 0]
+        yj = pos[np.uint64(j), 1]
+        cx = 0.5 * (xi + xj)
+        cy = 0.5 * (yi + yj)
+        on_side = xj > xi if side > 0 else xj < xi
+        touching = (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < d2
+        xl, yl, xr, yr = (cx, cy, fx, fy) if side < 0 else (fx, fy, cx, cy)
+        above = (yi - yl) * (xr - xl) > (yr - yl) * (xi - xl)
+        lower = (cy < best_y) | ((cy == best_y) & (j < best))
+        if (j != first) & on_side & touching & above & lower:
+            best = j
+            best_y = cy
     return best
 
 
@@ -225,17 +238,18 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
     stuck = 0
     d2 = 4.0 * radius * radius
     for i in range(pos.shape[0]):
-        old_l = n_left[i]
-        old_r = n_right[i]
-        xi = pos[i, 0]
-        yi = pos[i, 1]
+        u = np.uint64(i)  # unsigned indices skip numba's negative-index wraparound (sim.step)
+        old_l = n_left[u]
+        old_r = n_right[u]
+        xi = pos[u, 0]
+        yi = pos[u, 1]
         # Fast paths for the common settled states, (b1) and (a), evaluated without branches
         # inside; they give exactly what protocol_pass gives for those states.
         if old_l >= 0 and old_r >= 0:
-            xl = pos[old_l, 0]
-            yl = pos[old_l, 1]
-            xr = pos[old_r, 0]
-            yr = pos[old_r, 1]
+            xl = pos[np.uint64(old_l), 0]
+            yl = pos[np.uint64(old_l), 1]
+            xr = pos[np.uint64(old_r), 0]
+            yr = pos[np.uint64(old_r), 1]
             in_contact = (((xi - xl) * (xi - xl) + (yi - yl) * (yi - yl) < d2)
                           & ((xi - xr) * (xi - xr) + (yi - yr) * (yi - yr) < d2))
             sides = (xr > xi) & (xl < xi)
@@ -246,7 +260,18 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
                 continue
         elif old_l == WALL and old_r == WALL and radius - (yi - box_y) > 0.0:
             continue
-        elif old_l == UNDEFINED and old_r == UNDEFINED and n_touch[i] == 0:
+        elif (old_l >= 0 and old_r == UNDEFINED) or (old_l == UNDEFINED and old_r >= 0):
+            # (c) one supporting disk, still touching, on its side, no base contact, and no
+            # second support found: protocol_pass would leave it as it is.
+            first = old_l if old_l >= 0 else old_r
+            xf = pos[np.uint64(first), 0]
+            yf = pos[np.uint64(first), 1]
+            kept = ((((xi - xf) * (xi - xf) + (yi - yf) * (yi - yf)) < d2)
+                    & ((xf < xi) if old_l >= 0 else (xf > xi)) & (radius - (yi - box_y) <= 0.0))
+            if kept and _find_second(pos, i, first, 1 if old_l >= 0 else -1, full_start, full_j,
+                                     box_y, radius, width) == UNDEFINED:
+                continue
+        elif old_l == UNDEFINED and old_r == UNDEFINED and n_touch[u] == 0:
             continue
         left = old_l
         right = old_r
