@@ -19,7 +19,7 @@ from typing import Callable
 
 from pipeline import recording
 from pipeline.protocols import Experiment, annealing_schedule, branch_tap, constant_schedule
-from pipeline.record import BedOutcome, BedTask, run_bed
+from pipeline.record import BedOutcome, BedTask, run_bed, watch_coordinator
 
 POLL_SECONDS = 0.5
 
@@ -168,7 +168,8 @@ def _eta(elapsed: float, done: int, total: int) -> str:
 def _pool(executor: str, workers: int, scheduler: str | None):
     if executor == "local":
         # numba's threading layers are not fork-safe: workers start fresh ("spawn").
-        return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+        return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                   initializer=watch_coordinator)
     if executor == "dask":
         try:
             from dask.distributed import Client

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -142,9 +143,36 @@ def _resume_prefix(task: BedTask):
     return writer, state, int(last["tap"]) + 1
 
 
+# Set while this process records a bed: an idle worker whose coordinator died may just exit.
+_BUSY = threading.Event()
+
+
 def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
             on_progress: Callable[[Simulation, int], None] | None = None) -> BedOutcome:
     """Record (or resume) one bed; a numerical blow-up stops it with a clear status."""
+    _BUSY.set()
+    try:
+        return _record(task, on_tap, on_progress)
+    finally:
+        _BUSY.clear()
+
+
+def watch_coordinator(poll_seconds: float = 1.0) -> None:
+    """Worker initializer: a thread that ends this worker once its coordinator has died and it
+    records no bed. An idle pool worker waits on a queue whose write end it holds itself, so it
+    would never notice a killed `arches record` and would live on; a busy one stops at its next
+    check (_coordinator_gone in _record) and keeps its log whole."""
+    def watch():
+        while True:
+            time.sleep(poll_seconds)
+            if _coordinator_gone() and not _BUSY.is_set():
+                os._exit(0)
+
+    threading.Thread(target=watch, name="arches-coordinator-watch", daemon=True).start()
+
+
+def _record(task: BedTask, on_tap: Callable[[SavedTap], None] | None,
+            on_progress: Callable[[Simulation, int], None] | None) -> BedOutcome:
     p = task.protocol
     scene = task.scene
     run = {"scene": scene.to_dict(), "protocol": p.to_dict(), "seed": scene.seed, "bed": task.bed,

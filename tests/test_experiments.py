@@ -167,6 +167,8 @@ def test_killing_the_coordinator_stops_its_workers(tmp_path):
     while not (constant.exists() and constant.stat().st_size > 20_000) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert constant.exists(), "the constant-Gamma bed never started"
+    workers = _children(proc.pid)
+    assert workers, "no worker processes found"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
     # A worker looks for its coordinator every 50,000 steps, a fraction of a second for 48
@@ -175,6 +177,33 @@ def test_killing_the_coordinator_stops_its_workers(tmp_path):
     sizes = {log: log.stat().st_size for log in out.glob("bed-*.mcap")}
     time.sleep(5)
     assert {log: log.stat().st_size for log in out.glob("bed-*.mcap")} == sizes
+    # Idle workers too (the ramp's worker has nothing left to do): they poll once a second.
+    # Without the watcher an idle worker lived on for good (found after every make test).
+    deadline = time.monotonic() + 20
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [pid for pid in workers if _alive(pid)], "worker processes outlived their coordinator"
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is pid (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
 
 
 def _soften_bed(monkeypatch, index: int) -> None:
