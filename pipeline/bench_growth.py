@@ -9,11 +9,12 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   fraction of the reference, 512 disks in 13.91 x 100 d). Short runs are repeated from the same
   start, so every size is timed over the same stretch of the fall, in statistically the same state.
 - Dense bed: the reference bed, deposited once, copied kx times side by side and ky times on
-  top of each other, relaxed, then its disks relabelled in random order, the order a deposit of
-  that size leaves them in (the placement is random and nothing reorders disks). A stack keeps
-  compacting long after it is built (see RELAX_TIME), so the full run also times the same
-  numbers of disks in beds one copy tall, which come to rest, and the largest beds with their
-  disks sorted by position.
+  top of each other and relaxed, its disks numbered copy by copy, each copy in its deposit's
+  order (sim.placement numbers disks column by column, and a deposit moves them little
+  sideways). A stack keeps compacting long after it is built (see RELAX_TIME), so the full run
+  also times the same numbers of disks in beds one copy tall, which come to rest, and the
+  largest beds with their disks in a random permutation (statistically the placement's order
+  before placement sorted it) and, dense, sorted by position.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
   process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
   so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
@@ -73,10 +74,12 @@ def bench_growth(quick: bool = False) -> None:
         with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
             paths = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
         jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
-        jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "random"} for size in dense]
+        jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed"} for size in dense]
         if not quick:
-            jobs += [{"kind": "falling", "size": largest, "order": "by cell"},
-                     {"kind": "dense", "size": largest, "path": paths[largest], "order": "by cell"}]
+            # The falling start is placed in cell-column order already: only its random permutation.
+            jobs += [{"kind": "falling", "size": largest, "order": "random"}]
+            jobs += [{"kind": "dense", "size": largest, "path": paths[largest], "order": order}
+                     for order in ("random", "by cell")]
         baseline_kib = _baseline_kib()
         results = _measure(jobs, rounds)
     _print_method(rounds)
@@ -333,7 +336,8 @@ def _print_method(rounds: int) -> None:
           f"{FALL_STEPS} steps from the random start of that size (fill fraction of the reference scene). "
           f"Dense: the deposited reference bed stacked ky high and kx wide (every other column mirrored), "
           f"relaxed {RELAX_TIME:g} sqrt(d/g) at the largest stable dt and {RESETTLE_STEPS} steps at "
-          f"dt = {Scene().dt:g}, disks relabelled in random order. ns per particle-step in CPU time, the best "
+          f"dt = {Scene().dt:g}, disks numbered copy by copy, each copy in its deposit's order (placement numbers "
+          f"them column by column). ns per particle-step in CPU time, the best "
           f"of {rounds} interleaved rounds of {FALL_PARTICLE_STEPS / 1e6:.0f} million (falling) or "
           f"{DENSE_PARTICLE_STEPS / 1e6:.0f} million (dense) particle-steps. Peak RSS (VmHWM) is that of the "
           f"dense bed's process (it loads the relaxed bed, relabels it and runs it); the baseline is a "
@@ -346,7 +350,7 @@ def _print_growth(results: list[dict], sizes, baseline_kib: int) -> None:
           f"| peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) | bytes per disk |")
     print("|---|---|---|---|---|---|---|")
     for size in sizes:
-        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "random")
+        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "as placed")
         print(f"| {_disks(d):,} | {_box(d)} | {_ns(f):.1f} | {_ns(d):.1f} | {_memory(d, baseline_kib)} |")
     print()
 
@@ -359,7 +363,7 @@ def _print_conditions(results: list[dict], sizes) -> None:
           "per disk, share held by two supports, largest overlap (d) |")
     print("|---|---|---|")
     for size in sizes:
-        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "random")
+        f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "as placed")
         print(f"| {_disks(d):,} | {f['fill_height']:.1f}, {f['rebuilds_per_1000']:.1f}, {f['built']}, "
               f"{f['peak_kib'] / 1024:.1f} | {d['rebuilds_per_1000']:.2f}, {d['ke']:.1e}, {d['z']:.2f}, "
               f"{d['two_supports']:.2f}, {d['max_overlap']:.4f} |")
@@ -368,14 +372,14 @@ def _print_conditions(results: list[dict], sizes) -> None:
 
 def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
     print("Control: the same numbers of disks in dense beds one copy tall (kx * ky copies side by side), "
-          "which come to rest, disks in random order:")
+          "which come to rest, disks numbered as in the table above:")
     print()
     print(f"| disks | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
           f"| share held by two supports | peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) "
           f"| bytes per disk |")
     print("|---|---|---|---|---|---|---|---|")
     for kx, ky in sizes:
-        d = _find(results, "dense", (kx * ky, 1), "random")
+        d = _find(results, "dense", (kx * ky, 1), "as placed")
         print(f"| {_disks(d):,} | {_box(d)} | {_ns(d):.1f} | {d['ke']:.1e} | {d['two_supports']:.2f} "
               f"| {_memory(d, baseline_kib)} |")
     print()
@@ -383,8 +387,10 @@ def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
 
 def _print_orders(results: list[dict], largest: tuple[int, int]) -> None:
     cell = Scene().diameter + Scene().skin
-    rows = (("random (as placed, as a deposit leaves them)", "as placed", "random"),
-            (f"by cell column ({cell:g} d wide), then height", "by cell", "by cell"))
+    rows = (("as placed (column by column) and as the tiling leaves them", "as placed", "as placed"),
+            ("a random permutation (statistically the placement's order before it was sorted)", "random", "random"),
+            (f"by cell column ({cell:g} d wide), then height (falling: as placed, the same order)",
+             "as placed", "by cell"))
     n = largest[0] * largest[1] * Scene().n_particles
     print(f"The {n:,}-disk beds, same states, with their disks stored in another order:")
     print()

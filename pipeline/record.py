@@ -143,18 +143,23 @@ def _resume_prefix(task: BedTask):
     return writer, state, int(last["tap"]) + 1
 
 
-# Set while this process records a bed: an idle worker whose coordinator died may just exit.
-_BUSY = threading.Event()
+# Beds this process is recording (a Dask worker may run several in threads): an idle worker
+# whose coordinator died may just exit. The watcher checks and exits holding the lock, so a bed
+# that starts at that moment either counts first or never starts.
+_BUSY = [0]
+_BUSY_LOCK = threading.Lock()
 
 
 def run_bed(task: BedTask, on_tap: Callable[[SavedTap], None] | None = None,
             on_progress: Callable[[Simulation, int], None] | None = None) -> BedOutcome:
     """Record (or resume) one bed; a numerical blow-up stops it with a clear status."""
-    _BUSY.set()
+    with _BUSY_LOCK:
+        _BUSY[0] += 1
     try:
         return _record(task, on_tap, on_progress)
     finally:
-        _BUSY.clear()
+        with _BUSY_LOCK:
+            _BUSY[0] -= 1
 
 
 def watch_coordinator(poll_seconds: float = 1.0) -> None:
@@ -165,8 +170,9 @@ def watch_coordinator(poll_seconds: float = 1.0) -> None:
     def watch():
         while True:
             time.sleep(poll_seconds)
-            if _coordinator_gone() and not _BUSY.is_set():
-                os._exit(0)
+            with _BUSY_LOCK:
+                if _BUSY[0] == 0 and _coordinator_gone():
+                    os._exit(0)
 
     threading.Thread(target=watch, name="arches-coordinator-watch", daemon=True).start()
 

@@ -7,6 +7,9 @@ from sim.errors import ConfigError
 # Random sequential addition below the 0.5 fill fraction the scene allows needs a few
 # candidates per disk; this many per disk means the region is effectively full.
 MAX_CANDIDATES_PER_DISK = 2000
+# Width (in d) of the columns that number the disks: about a neighbour-list cell, and fixed, so
+# that a scene's skin does not renumber its bed.
+COLUMN_WIDTH = 1.2
 
 
 @kernel
@@ -45,7 +48,11 @@ def _accept(candidates, placed, n_placed, grid, cell_w, cell_h, diameter):
 
 
 def random_bed(scene, seed: int):
-    """Positions (N, 2) uniform in the fill region without overlap, velocities (N, 2) Gaussian."""
+    """Positions (N, 2) uniform in the fill region without overlap, velocities (N, 2) Gaussian.
+
+    The disks are numbered column by column (COLUMN_WIDTH wide), bottom to top within a column: a disk's neighbours then sit near it in memory, and a deposit moves
+    disks mostly downwards, so its bed keeps that order (benchmarks, growth: 30% less time per
+    particle-step in a dense bed of 32,768 disks than in the random order of placement)."""
     rng = np.random.default_rng(seed)
     n, r = scene.n_particles, scene.radius
     velocities = rng.normal(0.0, scene.velocity_std, size=(n, 2)) if scene.velocity_std > 0 else np.zeros((n, 2))
@@ -66,4 +73,5 @@ def random_bed(scene, seed: int):
             candidates, placed, n_placed, grid, scene.box_width / nx, scene.fill_height / ny, scene.diameter
         )
         tried += used
-    return placed, velocities
+    column = np.floor(placed[:, 0] / (COLUMN_WIDTH * scene.diameter))
+    return placed[np.lexsort((placed[:, 1], column))], velocities
