@@ -49,12 +49,13 @@ def machine() -> str:
 
 
 def _rate(sim: Simulation, steps: int, repeats: int = 3) -> float:
-    """Best steps/s of `repeats` runs of `steps` steps (the state moves on between them)."""
+    """Best steps per CPU second of `repeats` runs of `steps` steps (the state moves on between
+    them). CPU time, not wall: on a shared machine the wall clock also counts waiting for a core."""
     best = 0.0
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         sim.run(steps)
-        best = max(best, steps / (time.perf_counter() - t0))
+        best = max(best, steps / (time.process_time() - t0))
     return best
 
 
@@ -179,10 +180,14 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
             rates[name] = max(rates[name], _rate(s, steps, 1))
             s.take_events()
     base = rates["no supports, no events"]
-    print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps:")
+    print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps, in CPU time:")
     print()
     for name, rate in rates.items():
         print(f"- {name}: {rate:,.0f} steps/s ({rate / base:.3f} of the plain run)")
+
+
+# The features' differences are a few percent: more rounds than elsewhere steady the best of them.
+ROUNDS_FEATURES = 5
 
 
 def bench_features(scene: Scene, quick: bool) -> None:
@@ -227,12 +232,12 @@ def bench_features(scene: Scene, quick: bool) -> None:
                     mu=0.0, rotation=False),
     }
     rates = {name: 0.0 for name in sims}
-    for _ in range(3):
+    for _ in range(ROUNDS_FEATURES):
         for name, s in sims.items():
             rates[name] = max(rates[name], _rate(s, steps, 1))
             s.take_events()
     base = rates["everything (friction, rotation, supports, events)"]
-    print(f"Dense settled bed ({scene.n_particles} disks), best of 3 interleaved runs of {steps} steps per row; "
+    print(f"Dense settled bed ({scene.n_particles} disks), best of {ROUNDS_FEATURES} interleaved runs of {steps} steps per row, in CPU time; "
           "each row is its own compiled kernel variant unless it says otherwise.")
     print()
     print("| variant | steps/s | against everything |")
