@@ -50,9 +50,9 @@ def _accept(candidates, placed, n_placed, grid, cell_w, cell_h, diameter):
 def random_bed(scene, seed: int):
     """Positions (N, 2) uniform in the fill region without overlap, velocities (N, 2) Gaussian.
 
-    The disks are numbered column by column (COLUMN_WIDTH wide), bottom to top within a column: a disk's neighbours then sit near it in memory, and a deposit moves
-    disks mostly downwards, so its bed keeps that order (benchmarks, growth: 30% less time per
-    particle-step in a dense bed of 32,768 disks than in the random order of placement)."""
+    The disks are numbered column by column (COLUMN_WIDTH wide), bottom to top within a
+    column, so that a disk's neighbours sit near it in memory. A deposit keeps much of that
+    order, and a large bed runs faster for it (`arches bench --only growth`)."""
     rng = np.random.default_rng(seed)
     n, r = scene.n_particles, scene.radius
     velocities = rng.normal(0.0, scene.velocity_std, size=(n, 2)) if scene.velocity_std > 0 else np.zeros((n, 2))

@@ -91,8 +91,8 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
         fxi = 0.0
         fyi = 0.0
         ti = 0.0
-        # Unsigned i, k and j: numba then leaves out the negative-index wraparound of every
-        # array access (measured on the dense bed: this function 19% faster, the step 16%).
+        # Unsigned i, k and j: numba then leaves out the negative-index wraparound that it
+        # otherwise adds to every array access (a sar, an and and an add per index).
         for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
             j = np.uint64(nbr_j[k])
             dx = xi - pos[j, 0]

@@ -96,10 +96,7 @@ def _lower(pos, a, b):
 def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     """(c1): the contact on `side` of i that, with `first` on the other side, holds i up.
 
-    Lowest contact point wins; UNDEFINED if there is none. A disk with one support runs this
-    every step, so the loop over i's neighbours evaluates every test without branching (they
-    are as good as random) and selects: the same tests and arithmetic as _touching, _side and
-    _above_chord, hence the same result.
+    Lowest contact point wins; UNDEFINED if there is none.
     """
     best = UNDEFINED
     best_y = math.inf
@@ -108,24 +105,16 @@ def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
         if ok:
             best = WALL
             best_y = pos[i, 1]
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    d2 = 4.0 * radius * radius
-    fx, fy = _contact_point(pos, i, first, 0, width)
     for k in range(np.uint64(full_start[i]), np.uint64(full_start[i + 1])):  # unsigned: see sim.step
         j = full_j[k]
-        xj = pos[np.uint64(j), 0]
-        yj = pos[np.uint64(j), 1]
-        cx = 0.5 * (xi + xj)
-        cy = 0.5 * (yi + yj)
-        on_side = xj > xi if side > 0 else xj < xi
-        touching = (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < d2
-        xl, yl, xr, yr = (cx, cy, fx, fy) if side < 0 else (fx, fy, cx, cy)
-        above = (yi - yl) * (xr - xl) > (yr - yl) * (xi - xl)
-        lower = (cy < best_y) | ((cy == best_y) & (j < best))
-        if (j != first) & on_side & touching & above & lower:
-            best = j
-            best_y = cy
+        if j == first or _side(pos, i, j) != side or not _touching(pos, i, j, 0, box_y, radius, width):
+            continue
+        ok = _above_chord(pos, i, j, first, width) if side < 0 else _above_chord(pos, i, first, j, width)
+        if ok:
+            y = 0.5 * (pos[i, 1] + pos[j, 1])
+            if y < best_y or (y == best_y and j < best):
+                best = j
+                best_y = y
     return best
 
 
@@ -260,17 +249,6 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
                 continue
         elif old_l == WALL and old_r == WALL and radius - (yi - box_y) > 0.0:
             continue
-        elif (old_l >= 0 and old_r == UNDEFINED) or (old_l == UNDEFINED and old_r >= 0):
-            # (c) one supporting disk, still touching, on its side, no base contact, and no
-            # second support found: protocol_pass would leave it as it is.
-            first = old_l if old_l >= 0 else old_r
-            xf = pos[np.uint64(first), 0]
-            yf = pos[np.uint64(first), 1]
-            kept = ((((xi - xf) * (xi - xf) + (yi - yf) * (yi - yf)) < d2)
-                    & ((xf < xi) if old_l >= 0 else (xf > xi)) & (radius - (yi - box_y) <= 0.0))
-            if kept and _find_second(pos, i, first, 1 if old_l >= 0 else -1, full_start, full_j,
-                                     box_y, radius, width) == UNDEFINED:
-                continue
         elif old_l == UNDEFINED and old_r == UNDEFINED and n_touch[u] == 0:
             continue
         left = old_l
