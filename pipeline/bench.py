@@ -343,19 +343,21 @@ def bench_logging(scene: Scene, quick: bool) -> None:
 
 
 def bench_taps(scene: Scene, quick: bool) -> None:
-    """Annealing ramps on two beds: the reference scene with one and with two workers, and the
-    `fast` preset's scene with two; each projects its preset's wall time on two workers."""
+    """Annealing ramps on two beds, the reference scene and the `fast` preset's, each with one and
+    with two workers; the seconds per tap project each preset's wall time (pipeline/projection.py)."""
     import tempfile
 
     from pipeline.experiment import run_experiment
-    from pipeline.protocols import Experiment, Protocol, load_preset
+    from pipeline.projection import TapCost, project
+    from pipeline.protocols import Experiment, Protocol, annealing_schedule, load_preset
     from pipeline.tables import recording_tables
 
     protocol = Protocol(kind="annealing", beds=2, delta_gamma=1.5 if quick else 0.5,
                         gamma_max=4.5 if quick else 6.0, cycles=1, constant_gammas=())
     fast = load_preset("fast")
+    fast_protocol = dataclasses.replace(protocol, settle_steps=fast.protocol.settle_steps)
     runs = {("paper", 1): (scene, protocol), ("paper", 2): (scene, protocol),
-            ("fast", 2): (fast.scene, dataclasses.replace(protocol, settle_steps=fast.protocol.settle_steps))}
+            ("fast", 1): (fast.scene, fast_protocol), ("fast", 2): (fast.scene, fast_protocol)}
     walls, saved = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for (preset, workers), (run_scene, run_protocol) in runs.items():
@@ -379,24 +381,29 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     for (preset, workers), wall in walls.items():
         print(f"- {preset} scene, {workers} worker(s): {wall:.0f} s, "
               f"{len(saved[preset, workers]) / wall * 3600:,.0f} saved configurations per hour")
-    print(f"- two workers against one (paper scene): {walls['paper', 1] / walls['paper', 2]:.2f}x")
+    for preset in ("paper", "fast"):
+        print(f"- two workers against one ({preset} scene): {walls[preset, 1] / walls[preset, 2]:.2f}x")
     print(f"- replay to tables of this annealing recording: {table_rates[0]:.1f} saved configurations/s, "
           f"{table_rates[1]:.1f} with the static criteria")
     print()
     print("| Gamma | phase | steps per tap, paper | s per tap, paper, 1 worker | s per tap, paper, 2 workers "
-          "| steps per tap, fast | s per tap, fast, 2 workers |")
-    print("|---|---|---|---|---|---|---|")
+          "| steps per tap, fast | s per tap, fast, 1 worker | s per tap, fast, 2 workers |")
+    print("|---|---|---|---|---|---|---|---|")
     cells = {key: _per_gamma(entries) for key, entries in saved.items()}
     for key in sorted(cells["paper", 1], key=lambda k: (k[1] != "up", k[0])):
-        one, two, quick_row = cells["paper", 1][key], cells["paper", 2].get(key), cells["fast", 2].get(key)
-        row = [f"{one[0]:,.0f}", f"{one[1]:.2f}", f"{two[1]:.2f}" if two else "-",
-               f"{quick_row[0]:,.0f}" if quick_row else "-", f"{quick_row[1]:.2f}" if quick_row else "-"]
+        row = []
+        for preset in ("paper", "fast"):
+            one, two = cells[preset, 1].get(key), cells[preset, 2].get(key)
+            row += [f"{one[0]:,.0f}" if one else "-", f"{one[1]:.2f}" if one else "-", f"{two[1]:.2f}" if two else "-"]
         print(f"| {key[0]:g} | {key[1]} | " + " | ".join(row) + " |")
     print()
     for preset, measured in (("paper", "paper"), ("fast", "fast"), ("figures", "paper")):
-        one, two, taps = _project(load_preset(preset).protocol, saved[measured, 2])
-        print(f"- projected `{preset}` preset ({taps}), from the seconds per tap with both workers busy: "
-              f"{two / 3600:.2f} h on two workers ({one / 3600:.2f} h of one worker's time)")
+        p = load_preset(preset).protocol
+        runs = project(p, TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2]))
+        print(f"- projected `{preset}` preset ({p.beds} bed(s) x ({len(annealing_schedule(p)) - 1} ramp taps + "
+              f"{len(p.constant_gammas)} x {p.constant_taps} constant taps)): {runs.wall / 3600:.2f} h on two "
+              f"workers, {runs.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py); "
+              f"{runs.serial / 3600:.2f} h on one worker")
 
 
 def _per_gamma(entries) -> dict:
@@ -407,35 +414,6 @@ def _per_gamma(entries) -> dict:
             rows.setdefault((round(e.gamma, 4), e.phase), []).append(e)
     return {k: (float(np.mean([e.settle_steps for e in v])), float(np.mean([e.wall_seconds for e in v])))
             for k, v in rows.items()}
-
-
-def _project(paper, saved) -> tuple[float, float, str]:
-    """Seconds of a preset's beds on one worker, and scheduled on two as run_experiment runs
-    them: each bed's ramp on the first free worker, each constant run on the first free worker
-    once its parent has saved its start; seconds per tap interpolated in Gamma."""
-    from pipeline.protocols import annealing_schedule, branch_tap
-
-    taps = [e for e in saved if e.phase != "deposit"]
-    gammas = np.array(sorted({e.gamma for e in taps}))
-    seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
-    deposit = np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])
-    schedule = annealing_schedule(paper)
-    per_tap = np.interp([t.gamma for t in schedule[1:]], gammas, seconds)
-    ends = deposit + np.concatenate([[0.0], np.cumsum(per_tap)])  # time at which tap k is saved
-    constant = {g: paper.constant_taps * float(np.interp(g, gammas, seconds)) for g in paper.constant_gammas}
-    free = [0.0, 0.0]
-    runs = []  # (ready, length) of every constant run
-    for _ in range(paper.beds):
-        w = int(np.argmin(free))
-        runs += [(free[w] + ends[branch_tap(paper, g).tap], length) for g, length in constant.items()]
-        free[w] += ends[-1]
-    for ready, length in sorted(runs):
-        w = int(np.argmin(free))
-        free[w] = max(ready, free[w]) + length
-    one_worker = paper.beds * (ends[-1] + sum(constant.values()))
-    described = (f"{paper.beds} bed(s) x ({len(schedule) - 1} ramp taps + {len(paper.constant_gammas)} x "
-                 f"{paper.constant_taps} constant taps)")
-    return one_worker, max(free), described
 
 
 def bench_view(quick: bool) -> None:

@@ -9,10 +9,10 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   fraction of the reference, 512 disks in 13.91 x 100 d). Short runs are repeated from the same
   start, so every size is timed over the same stretch of the fall, in statistically the same state.
 - Dense bed: the reference bed, deposited once, copied kx times side by side and ky times on
-  top of each other and relaxed, its disks numbered copy by copy, each copy in its deposit's
+  top of each other and relaxed until it is at rest (a stack compacts for tens of sqrt(d/g) after
+  it is built: see RELAXED_KE), its disks numbered copy by copy, each copy in its deposit's
   order (sim.placement numbers disks column by column, and a deposit moves them little
-  sideways). A stack keeps compacting long after it is built (see RELAX_TIME), so the full run
-  also times the same numbers of disks in beds one copy tall, which come to rest, and the
+  sideways). The full run also times the same numbers of disks in beds one copy tall, and the
   largest beds with their disks in a random permutation (statistically the placement's order
   before placement sorted it) and, dense, sorted by position.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
@@ -37,6 +37,7 @@ import numpy as np
 
 from pipeline.deposit import deposit
 from sim import Scene, Simulation, max_stable_dt
+from sim.simulation import SETTLE_KE
 from tracker.events import UNDEFINED
 
 SIZES = ((1, 1), (2, 2), (4, 4), (8, 8))  # (copies side by side, copies stacked): 512 .. 32,768
@@ -48,11 +49,12 @@ DENSE_PARTICLE_STEPS = FALL_PARTICLE_STEPS // 3
 STACK_GAP = 0.01  # d between a copy and the one below it, at their closest disks
 # A stacked copy's flat bottom falls onto the rough top of the copy below and the stack
 # compacts: 5000 steps after stacking, only a third of a 4 x 4 bed's disks are held by two
-# supports (92% in the deposit). Each bed relaxes this long at the largest dt the scene accepts,
-# then RESETTLE_STEPS at the reference dt in the process that times it. Measured: a 4 x 4 stack
-# comes to rest (kinetic energy below 1e-5 m g d per disk) after about 10 sqrt(d/g), an 8 x 8
-# one is still moving after 12; a bed one copy tall settles within a few sqrt(d/g).
-RELAX_TIME = 4.0  # sqrt(d/g)
+# supports (92% in the deposit), and an 8 x 8 stack still moves at 2e-3 m g d per disk after
+# 20 sqrt(d/g). Each bed therefore relaxes at the largest dt the scene accepts until its kinetic
+# energy per disk is below RELAXED_KE (at most RELAX_MAX_TIME), then RESETTLE_STEPS at the
+# reference dt in the process that times it, so that every size is timed at rest.
+RELAXED_KE = SETTLE_KE  # m g d per disk: "at rest" as the settle criterion has it (a stack in collapse: ~1)
+RELAX_MAX_TIME = 60.0  # sqrt(d/g)
 RESETTLE_STEPS = 2000
 CHUNK = 500  # steps between draining the recorded events, so that they do not pile up
 SPAWN = multiprocessing.get_context("spawn")  # a fresh interpreter: its peak RSS is its own
@@ -72,9 +74,11 @@ def bench_growth(quick: bool = False) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         dense = sorted(set(sizes) | set(one_tall), key=lambda s: -s[0] * s[1])  # largest first: balanced
         with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
-            paths = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
+            prepared = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
+        paths = {size: path for size, (path, _) in prepared.items()}
         jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
-        jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed"} for size in dense]
+        jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed",
+                  "relaxed": prepared[size][1]} for size in dense]
         if not quick:
             # The falling start is placed in cell-column order already: only its random permutation.
             jobs += [{"kind": "falling", "size": largest, "order": "random"}]
@@ -121,17 +125,19 @@ def _tiled(bed: np.ndarray, kx: int, ky: int) -> np.ndarray:
     return np.concatenate([(mirrored if c % 2 else column) + [ref.box_width * c, 0.0] for c in range(kx)])
 
 
-def _write_dense_bed(tmp: str, bed: np.ndarray, kx: int, ky: int) -> str:
-    """Relax the tiled bed and save its checkpoint; returns the file."""
+def _write_dense_bed(tmp: str, bed: np.ndarray, kx: int, ky: int) -> tuple[str, float]:
+    """Relax the tiled bed and save its checkpoint; returns the file and the relaxation time."""
     scene = _scene(kx, ky)
     fast = scene.replace(dt=max_stable_dt(scene))  # preparation only; every timed run uses scene.dt
     sim = Simulation(fast, _tiled(bed, kx, ky), events=True)
-    for _ in range(0, round(RELAX_TIME / fast.dt), CHUNK):
+    while sim.time < RELAX_MAX_TIME:
         sim.run(CHUNK)
         sim.take_events()
+        if sim.kinetic_energy() < RELAXED_KE * scene.n_particles:
+            break
     path = Path(tmp) / f"dense-{kx}x{ky}.npz"
     np.savez(path, **sim.checkpoint())
-    return str(path)
+    return str(path), sim.time
 
 
 def _order(positions: np.ndarray, order: str, cell: float) -> np.ndarray:
@@ -335,7 +341,8 @@ def _print_method(rounds: int) -> None:
     print(f"Each bed runs alone in its own spawned process, supports and events on. Falling: the first "
           f"{FALL_STEPS} steps from the random start of that size (fill fraction of the reference scene). "
           f"Dense: the deposited reference bed stacked ky high and kx wide (every other column mirrored), "
-          f"relaxed {RELAX_TIME:g} sqrt(d/g) at the largest stable dt and {RESETTLE_STEPS} steps at "
+          f"relaxed at the largest stable dt until the kinetic energy per disk is below {RELAXED_KE:g} m g d "
+          f"(at most {RELAX_MAX_TIME:g} sqrt(d/g)), then {RESETTLE_STEPS} steps at "
           f"dt = {Scene().dt:g}, disks numbered copy by copy, each copy in its deposit's order (placement numbers "
           f"them column by column). ns per particle-step in CPU time, the best "
           f"of {rounds} interleaved rounds of {FALL_PARTICLE_STEPS / 1e6:.0f} million (falling) or "
@@ -359,20 +366,20 @@ def _print_conditions(results: list[dict], sizes) -> None:
     print("What the timed runs went through (rebuilds over all rounds; the dense state at the end):")
     print()
     print("| disks | falling: fill height (d), Verlet rebuilds per 1000 steps, Simulations built one after "
-          "another, peak RSS (MiB) | dense: rebuilds per 1000 steps, kinetic energy per disk (m g d), contacts "
-          "per disk, share held by two supports, largest overlap (d) |")
+          "another, peak RSS (MiB) | dense: relaxation (sqrt(d/g)), rebuilds per 1000 steps, kinetic energy per "
+          "disk (m g d), contacts per disk, share held by two supports, largest overlap (d) |")
     print("|---|---|---|")
     for size in sizes:
         f, d = _find(results, "falling", size, "as placed"), _find(results, "dense", size, "as placed")
         print(f"| {_disks(d):,} | {f['fill_height']:.1f}, {f['rebuilds_per_1000']:.1f}, {f['built']}, "
-              f"{f['peak_kib'] / 1024:.1f} | {d['rebuilds_per_1000']:.2f}, {d['ke']:.1e}, {d['z']:.2f}, "
+              f"{f['peak_kib'] / 1024:.1f} | {d['relaxed']:.1f}, {d['rebuilds_per_1000']:.2f}, {d['ke']:.1e}, {d['z']:.2f}, "
               f"{d['two_supports']:.2f}, {d['max_overlap']:.4f} |")
     print()
 
 
 def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
     print("Control: the same numbers of disks in dense beds one copy tall (kx * ky copies side by side), "
-          "which come to rest, disks numbered as in the table above:")
+          "disks numbered as in the table above:")
     print()
     print(f"| disks | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
           f"| share held by two supports | peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) "

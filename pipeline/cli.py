@@ -227,6 +227,16 @@ def cmd_bench(args) -> int:
 
     from pipeline.bench import run_benchmarks
 
+    if args.compare is not None:
+        from pipeline.bench_compare import CompareError, bench_compare
+
+        if args.only or args.write or args.skins:
+            raise UsageError("--compare runs on its own (without --only, --write or --skins)")
+        try:
+            bench_compare(Path(args.compare), quick=args.quick)
+        except CompareError as exc:
+            raise UsageError(str(exc)) from None
+        return 0
     return run_benchmarks(quick=args.quick, skins=args.skins, only=args.only,
                           write=Path(args.write) if args.write else None)
 
@@ -299,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"run these groups only ({', '.join(GROUPS)})")
     bench.add_argument("--write", metavar="FILE.md",
                        help="replace each group's section of this Markdown file (docs/benchmarks.md)")
+    bench.add_argument("--compare", metavar="DIR", help="time this checkout side by side against another "
+                       "checkout of arches (e.g. a git worktree of an older commit)")
     bench.set_defaults(func=cmd_bench)
     return parser
 

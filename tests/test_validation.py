@@ -68,7 +68,8 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
     for args, expected in [(("deposit", "--config", str(tmp_path / "none.toml")), "cannot read"),
                            (("deposit", "--seed", "x"), "invalid int value"),
                            (("deposit", "--seed", "-3"), "--seed must not be negative"),
-                           (("frobnicate",), "invalid choice")]:
+                           (("frobnicate",), "invalid choice"),
+                           (("bench", "--compare", str(tmp_path)), "is not an arches checkout")]:
         out = _arches(*args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and expected in out.stderr, out.stderr
 

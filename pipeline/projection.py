@@ -1,0 +1,84 @@
+"""Projected wall time of an experiment from measured seconds per tap (the taps benchmark).
+
+The experiment's beds (pipeline.experiment.bed_tasks) are scheduled as run_experiment schedules
+them: a bed starts on the first free worker once it is ready (a constant run once its parent has
+saved its start), in the order the beds became ready. A tap takes the seconds measured with one
+worker while a single bed is running and those measured with two workers busy otherwise: on
+this VM a process runs markedly slower while the other core is busy too (see the taps section
+of docs/benchmarks.md), so charging every tap the two-worker price would overstate the time
+spent while only the ramp is running, before its first constant run branches off.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.experiment import bed_tasks
+from pipeline.protocols import Experiment, Protocol
+from sim import Scene
+
+
+@dataclass(frozen=True)
+class TapCost:
+    """Seconds per tap against Gamma (linear interpolation), and seconds of a deposit."""
+
+    gammas: np.ndarray
+    seconds: np.ndarray
+    deposit: float
+
+    @classmethod
+    def of(cls, saved) -> "TapCost":
+        """From the SavedTap entries of a recorded run (mean seconds per Gamma, phases pooled)."""
+        taps = [e for e in saved if e.phase != "deposit"]
+        gammas = np.array(sorted({e.gamma for e in taps}))
+        seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
+        return cls(gammas, seconds, float(np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])))
+
+    def of_tap(self, spec) -> float:
+        if spec.phase == "deposit":
+            return self.deposit
+        if spec.phase == "start":  # a constant run's start is its parent's configuration
+            return 0.0
+        return float(np.interp(spec.gamma, self.gammas, self.seconds))
+
+
+@dataclass(frozen=True)
+class Projection:
+    serial: float  # seconds on one worker (every tap at the one-worker price)
+    wall: float  # seconds on the given workers
+    alone: float  # of wall, the seconds during which a single bed ran
+
+
+def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 2) -> Projection:
+    """Seconds of the protocol's experiment on one worker and scheduled on `workers`."""
+    tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
+    costs = [([alone.of_tap(s) for s in t.schedule], [shared.of_tap(s) for s in t.schedule]) for t in tasks]
+    index = {str(t.log_path): k for k, t in enumerate(tasks)}
+    parent = [index.get(t.parent_log) for t in tasks]
+    saved = [0] * len(tasks)  # configurations saved so far, per bed
+    queue = [k for k in range(len(tasks)) if parent[k] is None]  # ready, not started
+    waiting = [k for k in range(len(tasks)) if parent[k] is not None]
+    running: dict[int, float] = {}  # bed -> fraction of its current tap still to do
+    clock = alone_time = 0.0
+    while queue or running:
+        while queue and len(running) < workers:
+            running[queue.pop(0)] = 1.0
+        price = 0 if len(running) == 1 else 1
+        left = {k: running[k] * costs[k][price][saved[k]] for k in running}
+        step = min(left.values())
+        clock += step
+        alone_time += step if price == 0 else 0.0
+        for k in list(running):
+            if left[k] <= step:
+                saved[k] += 1
+                running[k] = 1.0
+                if saved[k] == len(costs[k][0]):
+                    del running[k]
+            else:
+                running[k] = (left[k] - step) / costs[k][price][saved[k]]
+        for k in [k for k in waiting if saved[parent[k]] > tasks[k].parent_tap]:
+            waiting.remove(k)
+            queue.append(k)
+    return Projection(sum(sum(c[0]) for c in costs), clock, alone_time)

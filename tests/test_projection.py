@@ -1,0 +1,31 @@
+"""The taps benchmark's projection schedules an experiment's beds as run_experiment does."""
+import numpy as np
+
+from pipeline.projection import TapCost, project
+from pipeline.protocols import Protocol
+
+# Seconds per tap equal to Gamma with one worker, three times that with two busy; a deposit 1 s.
+ALONE = TapCost(np.array([0.0, 10.0]), np.array([0.0, 10.0]), 1.0)
+SHARED = TapCost(np.array([0.0, 10.0]), np.array([0.0, 30.0]), 3.0)
+
+
+def test_a_constant_run_shares_the_machine_only_while_its_parent_runs():
+    # Ramp: deposit, Gamma 1 2 3 up, 2 1 down; the constant run at 2 starts from tap 4.
+    p = Protocol(kind="annealing", beds=1, delta_gamma=1.0, gamma_max=3.0, cycles=1,
+                 constant_gammas=(2.0,), constant_taps=3)
+    result = project(p, ALONE, SHARED, workers=2)
+    # Alone until tap 4 is saved: 1 + 1 + 2 + 3 + 2 = 9 s. Then the ramp's last tap (Gamma 1,
+    # 3 s shared) runs beside the constant run's first tap (6 s shared), which is half done at
+    # 12 s and finishes alone 1 s later; its two other taps take 2 s each alone: 17 s.
+    assert result.wall == 17.0
+    assert result.alone == 14.0
+    assert result.serial == 1 + 1 + 2 + 3 + 2 + 1 + 3 * 2
+    assert project(p, ALONE, SHARED, workers=1).wall == result.serial
+
+
+def test_beds_that_always_run_side_by_side_pay_the_shared_price():
+    p = Protocol(kind="annealing", beds=2, delta_gamma=1.0, gamma_max=2.0, cycles=1, constant_gammas=())
+    result = project(p, ALONE, SHARED, workers=2)
+    # Each bed: deposit, Gamma 1 2 up, 1 down: 3 + 3 + 6 + 3 s shared, both at once.
+    assert result.wall == 15.0 and result.alone == 0.0
+    assert result.serial == 2 * (1 + 1 + 2 + 1)
