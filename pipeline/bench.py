@@ -399,10 +399,12 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     print()
     for preset, measured in (("paper", "paper"), ("fast", "fast"), ("figures", "paper")):
         p = load_preset(preset).protocol
-        runs = project(p, TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2]))
+        one, two = TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2])
+        runs, bound = project(p, one, two), project(p, two, two)
         print(f"- projected `{preset}` preset ({p.beds} bed(s) x ({len(annealing_schedule(p)) - 1} ramp taps + "
               f"{len(p.constant_gammas)} x {p.constant_taps} constant taps)): {runs.wall / 3600:.2f} h on two "
-              f"workers, {runs.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py); "
+              f"workers, {runs.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py; "
+              f"{bound.wall / 3600:.2f} h with every tap at the two-worker price); "
               f"{runs.serial / 3600:.2f} h on one worker")
 
 

@@ -14,7 +14,12 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   order (sim.placement numbers disks column by column, and a deposit moves them little
   sideways). The full run also times the same numbers of disks in beds one copy tall, and the
   largest beds with their disks in a random permutation (statistically the placement's order
-  before placement sorted it) and, dense, sorted by position.
+  before placement sorted it) and, dense, sorted by position. Copies repeat one another, and a
+  bed of repeated copies runs faster per disk than one without repeats at the same size (the
+  same contacts, touching or not, come round again and again; most likely the CPU's branch
+  predictor learns that pattern): the one-copy-tall control of the largest size is therefore timed both
+  as identical copies and as bands cut from the relaxed stack, whose copies have all deformed
+  differently.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
   process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
   so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
@@ -75,6 +80,8 @@ def bench_growth(quick: bool = False) -> None:
         dense = sorted(set(sizes) | set(one_tall), key=lambda s: -s[0] * s[1])  # largest first: balanced
         with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
             prepared = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
+        if not quick:
+            prepared["banded"] = _write_banded_bed(tmp, prepared[largest][0], *largest)
         paths = {size: path for size, (path, _) in prepared.items()}
         jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
         jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed",
@@ -84,6 +91,8 @@ def bench_growth(quick: bool = False) -> None:
             jobs += [{"kind": "falling", "size": largest, "order": "random"}]
             jobs += [{"kind": "dense", "size": largest, "path": paths[largest], "order": order}
                      for order in ("random", "by cell")]
+            jobs += [{"kind": "dense", "size": (largest[0] * largest[1], 1), "path": paths["banded"],
+                      "order": "as placed", "layout": "bands", "relaxed": prepared["banded"][1]}]
         baseline_kib = _baseline_kib()
         results = _measure(jobs, rounds)
     _print_method(rounds)
@@ -127,15 +136,30 @@ def _tiled(bed: np.ndarray, kx: int, ky: int) -> np.ndarray:
 
 def _write_dense_bed(tmp: str, bed: np.ndarray, kx: int, ky: int) -> tuple[str, float]:
     """Relax the tiled bed and save its checkpoint; returns the file and the relaxation time."""
-    scene = _scene(kx, ky)
+    return _relax(Path(tmp) / f"dense-{kx}x{ky}.npz", _scene(kx, ky), _tiled(bed, kx, ky))
+
+
+def _write_banded_bed(tmp: str, stack: str, kx: int, ky: int) -> tuple[str, float]:
+    """The relaxed kx x ky stack cut into ky bands of equal count by height, laid side by side on
+    the base and relaxed: a bed one copy tall whose copies all differ (tiled copies repeat)."""
+    positions = np.load(stack)["positions"]
+    order = np.argsort(positions[:, 1], kind="stable")
+    width = _scene(kx, ky).box_width
+    bands = []
+    for b, band in enumerate(np.array_split(order, ky)):
+        xy = positions[np.sort(band)]
+        bands.append(xy + [width * b, positions[:, 1].min() - xy[:, 1].min()])
+    return _relax(Path(tmp) / f"banded-{kx}x{ky}.npz", _scene(kx * ky, 1), np.concatenate(bands))
+
+
+def _relax(path: Path, scene: Scene, positions: np.ndarray) -> tuple[str, float]:
     fast = scene.replace(dt=max_stable_dt(scene))  # preparation only; every timed run uses scene.dt
-    sim = Simulation(fast, _tiled(bed, kx, ky), events=True)
+    sim = Simulation(fast, positions, events=True)
     while sim.time < RELAX_MAX_TIME:
         sim.run(CHUNK)
         sim.take_events()
         if sim.kinetic_energy() < RELAXED_KE * scene.n_particles:
             break
-    path = Path(tmp) / f"dense-{kx}x{ky}.npz"
     np.savez(path, **sim.checkpoint())
     return str(path), sim.time
 
@@ -323,8 +347,9 @@ def _ns(result: dict) -> float:
     return 1e9 * result["seconds"] / (result["steps"] * _disks(result))
 
 
-def _find(results: list[dict], kind: str, size: tuple[int, int], order: str) -> dict:
-    return next(r for r in results if (r["kind"], r["size"], r["order"]) == (kind, size, order))
+def _find(results: list[dict], kind: str, size: tuple[int, int], order: str, layout: str = "tiled") -> dict:
+    return next(r for r in results
+                if (r["kind"], r["size"], r["order"], r.get("layout", "tiled")) == (kind, size, order, layout))
 
 
 def _box(result: dict) -> str:
@@ -378,16 +403,21 @@ def _print_conditions(results: list[dict], sizes) -> None:
 
 
 def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
-    print("Control: the same numbers of disks in dense beds one copy tall (kx * ky copies side by side), "
-          "disks numbered as in the table above:")
+    largest = sizes[-1]
+    print("Control: the same numbers of disks in dense beds one copy tall: kx * ky identical copies side by "
+          "side (mirrored in turn), disks numbered as in the table above; and, last row, the relaxed "
+          f"{largest[0]} x {largest[1]} stack cut into {largest[1]} bands of equal count by height, laid side "
+          "by side on the base and relaxed, so that no copy repeats another:")
     print()
-    print(f"| disks | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
+    print(f"| disks | bed | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
           f"| share held by two supports | peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) "
           f"| bytes per disk |")
-    print("|---|---|---|---|---|---|---|---|")
-    for kx, ky in sizes:
-        d = _find(results, "dense", (kx * ky, 1), "as placed")
-        print(f"| {_disks(d):,} | {_box(d)} | {_ns(d):.1f} | {d['ke']:.1e} | {d['two_supports']:.2f} "
+    print("|---|---|---|---|---|---|---|---|---|")
+    rows = [(_find(results, "dense", (kx * ky, 1), "as placed"), "identical copies") for kx, ky in sizes]
+    banded = _find(results, "dense", (largest[0] * largest[1], 1), "as placed", "bands")
+    rows.append((banded, f"bands of the stack (relaxed {banded['relaxed']:.1f} sqrt(d/g))"))
+    for d, label in rows:
+        print(f"| {_disks(d):,} | {label} | {_box(d)} | {_ns(d):.1f} | {d['ke']:.1e} | {d['two_supports']:.2f} "
               f"| {_memory(d, baseline_kib)} |")
     print()
 
