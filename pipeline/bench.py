@@ -7,13 +7,14 @@
 - log: recording every topic against the same run unlogged, events and bytes per tap, replay
   speed against simulation speed;
 - taps: taps per hour with one and two workers, steps per tap against Gamma, and the
-  projected wall time of the `paper` and `fast` presets;
+  projected wall time of the `paper`, `fast` and `figures` presets (pipeline/projection.py);
 - view: .rrd conversion; lammps: the peer comparison (pipeline/bench_lammps.py);
   accuracy: run time against error (pipeline/bench_accuracy.py); growth: 512 to 32,768
   disks (pipeline/bench_growth.py); stress: long stability runs (pipeline/bench_stress.py).
 
 With --write FILE each group's Markdown replaces its own section of FILE (docs/benchmarks.md),
-so one group can be rerun without the others.
+so one group can be rerun without the others. `arches bench --compare DIR` (pipeline/bench_compare.py)
+times this checkout side by side against another one instead.
 """
 from __future__ import annotations
 
@@ -399,13 +400,13 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     print()
     for preset, measured in (("paper", "paper"), ("fast", "fast"), ("figures", "paper")):
         p = load_preset(preset).protocol
-        one, two = TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2])
-        runs, bound = project(p, one, two), project(p, two, two)
+        alone_cost, shared_cost = TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2])
+        projected, bound = project(p, alone_cost, shared_cost), project(p, shared_cost, shared_cost)
         print(f"- projected `{preset}` preset ({p.beds} bed(s) x ({len(annealing_schedule(p)) - 1} ramp taps + "
-              f"{len(p.constant_gammas)} x {p.constant_taps} constant taps)): {runs.wall / 3600:.2f} h on two "
-              f"workers, {runs.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py; "
+              f"{len(p.constant_gammas)} x {p.constant_taps} constant taps)): {projected.wall / 3600:.2f} h on two "
+              f"workers, {projected.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py; "
               f"{bound.wall / 3600:.2f} h with every tap at the two-worker price); "
-              f"{runs.serial / 3600:.2f} h on one worker")
+              f"{projected.serial / 3600:.2f} h on one worker")
 
 
 def _per_gamma(entries) -> dict:

@@ -19,14 +19,16 @@ import subprocess
 import sys
 from pathlib import Path
 
-# Scenes (reference scene, seed 1): the dense bed after its deposit, with supports and events
-# as a recording runs it, without either, and the first steps of the fall from the random start.
-MODES = ("dense, supports + events", "dense, plain", "falling, supports + events")
-CHUNK_STEPS = {"dense": 1000, "falling": 1000}
+# (label, phase, supports and events on): the reference scene, seed 1; the dense bed after its
+# deposit, as a recording runs it and plain; the first steps of the fall from the random start.
+MODES = (("dense, supports + events", "dense", True), ("dense, plain", "dense", False),
+         ("falling, supports + events", "falling", True))
+CHUNK_STEPS = 1000
 ROUNDS, QUICK_ROUNDS = 100, 10
 
 WORKER = r'''
-import hashlib, sys, time
+import hashlib, signal, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the coordinator's to handle
 from sim.scene import Scene
 from sim.simulation import Simulation
 phase, tracked = sys.argv[1], sys.argv[2] == "1"
@@ -38,6 +40,7 @@ if phase == "dense":
 else:
     start = Simulation.random(scene, seed=1)
     initial = start.positions, start.velocities
+    sim = Simulation(scene, *initial, supports=tracked, events=tracked)
 print("ready", flush=True)
 for line in sys.stdin:
     n = int(line)
@@ -65,55 +68,77 @@ def _checkout(path: Path) -> Path:
 
 
 class _Worker:
+    """One checkout's process; every reply is one line, and a missing one means it died."""
+
     def __init__(self, root: Path, phase: str, tracked: bool):
         env = dict(os.environ, PYTHONPATH=str(root))
+        self.root = root
         self.proc = subprocess.Popen([sys.executable, "-c", WORKER, phase, "1" if tracked else "0"], cwd=root,
                                      env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        self.root = root
-        if self.proc.stdout.readline().strip() != "ready":
-            self.proc.kill()
-            raise CompareError(f"the benchmark process of {root} did not start (its error is above)")
+
+    def _reply(self) -> str:
+        line = self.proc.stdout.readline()
+        if not line:
+            raise CompareError(f"the benchmark process of {self.root} stopped (its error is above)")
+        return line.strip()
+
+    def ready(self) -> None:
+        if self._reply() != "ready":
+            raise CompareError(f"the benchmark process of {self.root} did not start")
 
     def run(self, steps: int) -> float:
-        self.proc.stdin.write(f"{steps}\n")
-        self.proc.stdin.flush()
-        return float(self.proc.stdout.readline())
+        try:
+            self.proc.stdin.write(f"{steps}\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            raise CompareError(f"the benchmark process of {self.root} stopped (its error is above)") from None
+        return float(self._reply())
 
     def finish(self) -> str:
         self.proc.stdin.close()
-        digest = self.proc.stdout.readline().strip()
+        digest = self._reply()
         self.proc.wait()
         return digest
 
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
 
-def compare(other: Path, quick: bool = False, modes=MODES) -> list[dict]:
+
+def compare(other: Path, quick: bool = False, modes=MODES, report=print) -> list[dict]:
     """For each mode: this checkout's and the other's best us per step, the median ratio of
     paired chunks (other / this: above 1 means this checkout is faster) and the digests."""
     here, other = _checkout(Path(__file__).parent.parent), _checkout(other)
     rounds = QUICK_ROUNDS if quick else ROUNDS
     results = []
-    for mode in modes:
-        phase, tracked = mode.split(",")[0], "supports" in mode
-        steps = CHUNK_STEPS[phase]
+    for label, phase, tracked in modes:
+        report(f"  {label}: starting both processes" + (" (each deposits the bed first)" if phase == "dense" else ""))
         workers = {"this": _Worker(here, phase, tracked), "other": _Worker(other, phase, tracked)}
-        times = {"this": [], "other": []}
-        for r in range(rounds):
-            for name in ("this", "other") if r % 2 else ("other", "this"):
-                times[name].append(workers[name].run(steps))
-        digests = {name: w.finish() for name, w in workers.items()}
+        try:
+            for w in workers.values():  # both started before either is waited for: they prepare side by side
+                w.ready()
+            times = {"this": [], "other": []}
+            for r in range(rounds):
+                for name in ("this", "other") if r % 2 else ("other", "this"):
+                    times[name].append(workers[name].run(CHUNK_STEPS))
+            digests = {name: w.finish() for name, w in workers.items()}
+        finally:
+            for w in workers.values():
+                w.kill()
         ratios = [b / a for a, b in zip(times["this"], times["other"])]
-        results.append({"mode": mode, "this_us": 1e6 * min(times["this"]) / steps,
-                        "other_us": 1e6 * min(times["other"]) / steps, "ratio": statistics.median(ratios),
-                        "same": digests["this"] == digests["other"], "rounds": rounds, "steps": steps})
+        results.append({"mode": label, "this_us": 1e6 * min(times["this"]) / CHUNK_STEPS,
+                        "other_us": 1e6 * min(times["other"]) / CHUNK_STEPS, "ratio": statistics.median(ratios),
+                        "same": digests["this"] == digests["other"], "rounds": rounds})
     return results
 
 
 def bench_compare(other: Path, quick: bool = False) -> None:
     results = compare(other, quick)
     here = Path(__file__).parent.parent.resolve()
-    first = results[0]
+    print()
     print(f"compare: this checkout ({here}) against {Path(other).resolve()}, reference scene, seed 1; two "
-          f"processes alternate chunks of {first['steps']} steps, {first['rounds']} rounds each, CPU time.")
+          f"processes alternate chunks of {CHUNK_STEPS} steps, {results[0]['rounds']} rounds each, CPU time.")
     print()
     print("| scene | this checkout, us per step (best) | other, us per step (best) | other / this, median of paired "
           "chunks | final positions |")

@@ -9,17 +9,15 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   fraction of the reference, 512 disks in 13.91 x 100 d). Short runs are repeated from the same
   start, so every size is timed over the same stretch of the fall, in statistically the same state.
 - Dense bed: the reference bed, deposited once, copied kx times side by side and ky times on
-  top of each other and relaxed until it is at rest (a stack compacts for tens of sqrt(d/g) after
-  it is built: see RELAXED_KE), its disks numbered copy by copy, each copy in its deposit's
+  top of each other and relaxed until its kinetic energy first falls below the settle
+  criterion's bound (a stack compacts for tens of sqrt(d/g) after it is built), its disks numbered copy by copy, each copy in its deposit's
   order (sim.placement numbers disks column by column, and a deposit moves them little
   sideways). The full run also times the same numbers of disks in beds one copy tall, and the
   largest beds with their disks in a random permutation (statistically the placement's order
-  before placement sorted it) and, dense, sorted by position. Copies repeat one another, and a
-  bed of repeated copies runs faster per disk than one without repeats at the same size (the
-  same contacts, touching or not, come round again and again; most likely the CPU's branch
-  predictor learns that pattern): the one-copy-tall control of the largest size is therefore timed both
-  as identical copies and as bands cut from the relaxed stack, whose copies have all deformed
-  differently.
+  before placement sorted it) and, dense, sorted by position. The one-copy-tall control repeats
+  one copy side by side; at the largest size it is also timed as bands cut from the relaxed
+  stack and laid side by side, a bed one copy tall that is not a tiling, which tells whether
+  the repetition itself changes the cost.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
   process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
   so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
@@ -53,11 +51,10 @@ FALL_PARTICLE_STEPS = 32_768 * FALL_STEPS
 DENSE_PARTICLE_STEPS = FALL_PARTICLE_STEPS // 3
 STACK_GAP = 0.01  # d between a copy and the one below it, at their closest disks
 # A stacked copy's flat bottom falls onto the rough top of the copy below and the stack
-# compacts: 5000 steps after stacking, only a third of a 4 x 4 bed's disks are held by two
-# supports (92% in the deposit), and an 8 x 8 stack still moves at 2e-3 m g d per disk after
-# 20 sqrt(d/g). Each bed therefore relaxes at the largest dt the scene accepts until its kinetic
-# energy per disk is below RELAXED_KE (at most RELAX_MAX_TIME), then RESETTLE_STEPS at the
-# reference dt in the process that times it, so that every size is timed at rest.
+# compacts for tens of sqrt(d/g). Each bed therefore relaxes at the largest dt the scene accepts
+# until its kinetic energy per disk first falls below RELAXED_KE (at most RELAX_MAX_TIME), then
+# RESETTLE_STEPS at the reference dt in the process that times it. A tall stack still has
+# sporadic slides after that (the conditions table prints each bed's kinetic energy at the end).
 RELAXED_KE = SETTLE_KE  # m g d per disk: "at rest" as the settle criterion has it (a stack in collapse: ~1)
 RELAX_MAX_TIME = 60.0  # sqrt(d/g)
 RESETTLE_STEPS = 2000
@@ -141,7 +138,7 @@ def _write_dense_bed(tmp: str, bed: np.ndarray, kx: int, ky: int) -> tuple[str, 
 
 def _write_banded_bed(tmp: str, stack: str, kx: int, ky: int) -> tuple[str, float]:
     """The relaxed kx x ky stack cut into ky bands of equal count by height, laid side by side on
-    the base and relaxed: a bed one copy tall whose copies all differ (tiled copies repeat)."""
+    the base and relaxed: a bed one copy tall that is not a tiling of one copy."""
     positions = np.load(stack)["positions"]
     order = np.argsort(positions[:, 1], kind="stable")
     width = _scene(kx, ky).box_width
@@ -366,7 +363,7 @@ def _print_method(rounds: int) -> None:
     print(f"Each bed runs alone in its own spawned process, supports and events on. Falling: the first "
           f"{FALL_STEPS} steps from the random start of that size (fill fraction of the reference scene). "
           f"Dense: the deposited reference bed stacked ky high and kx wide (every other column mirrored), "
-          f"relaxed at the largest stable dt until the kinetic energy per disk is below {RELAXED_KE:g} m g d "
+          f"relaxed at the largest stable dt until the kinetic energy per disk first falls below {RELAXED_KE:g} m g d "
           f"(at most {RELAX_MAX_TIME:g} sqrt(d/g)), then {RESETTLE_STEPS} steps at "
           f"dt = {Scene().dt:g}, disks numbered copy by copy, each copy in its deposit's order (placement numbers "
           f"them column by column). ns per particle-step in CPU time, the best "
@@ -407,7 +404,7 @@ def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
     print("Control: the same numbers of disks in dense beds one copy tall: kx * ky identical copies side by "
           "side (mirrored in turn), disks numbered as in the table above; and, last row, the relaxed "
           f"{largest[0]} x {largest[1]} stack cut into {largest[1]} bands of equal count by height, laid side "
-          "by side on the base and relaxed, so that no copy repeats another:")
+          "by side on the base and relaxed (a bed one copy tall that is not a tiling):")
     print()
     print(f"| disks | bed | box (width x bed height, d) | dense ns per particle-step | kinetic energy per disk (m g d) "
           f"| share held by two supports | peak RSS (MiB) | above baseline ({baseline_kib / 1024:.0f} MiB) "

@@ -225,18 +225,18 @@ def cmd_view(args) -> int:
 def cmd_bench(args) -> int:
     from pathlib import Path
 
-    from pipeline.bench import run_benchmarks
-
     if args.compare is not None:
         from pipeline.bench_compare import CompareError, bench_compare
 
-        if args.only or args.write or args.skins:
+        if args.only or args.write or args.skins is not None:
             raise UsageError("--compare runs on its own (without --only, --write or --skins)")
         try:
             bench_compare(Path(args.compare), quick=args.quick)
         except CompareError as exc:
             raise UsageError(str(exc)) from None
         return 0
+    from pipeline.bench import run_benchmarks
+
     return run_benchmarks(quick=args.quick, skins=args.skins, only=args.only,
                           write=Path(args.write) if args.write else None)
 

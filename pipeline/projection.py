@@ -4,9 +4,13 @@ The experiment's beds (pipeline.experiment.bed_tasks) are scheduled as run_exper
 them: a bed starts on the first free worker once it is ready (a constant run once its parent has
 saved its start), in the order the beds became ready. A tap takes the seconds measured with one
 worker while a single bed is running and those measured with two workers busy otherwise: on
-this VM a process runs markedly slower while the other core is busy too (see the taps section
-of docs/benchmarks.md), so charging every tap the two-worker price would overstate the time
-spent while only the ramp is running, before its first constant run branches off.
+this VM a process runs slower while the other core is busy too (the taps section of
+docs/benchmarks.md has both columns), so charging every tap the two-worker price would overstate
+the time spent while only the ramp runs, before its first constant run branches off.
+
+Not modelled: starting a worker process, and a constant run reading its start from its parent's
+log (seconds, against hours of taps); and the two-worker seconds are those of a measured run in
+which one bed may have finished before the other, so they include a little time alone.
 """
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ class TapCost:
     @classmethod
     def of(cls, saved) -> "TapCost":
         """From the SavedTap entries of a recorded run (mean seconds per Gamma, phases pooled)."""
-        taps = [e for e in saved if e.phase != "deposit"]
+        taps = [e for e in saved if e.phase not in ("deposit", "start")]
         gammas = np.array(sorted({e.gamma for e in taps}))
         seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
         return cls(gammas, seconds, float(np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])))
@@ -81,4 +85,6 @@ def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 
         for k in [k for k in waiting if saved[parent[k]] > tasks[k].parent_tap]:
             waiting.remove(k)
             queue.append(k)
+    if waiting:  # cannot happen while branch_tap picks a tap of the parent's own schedule
+        raise ValueError(f"beds {waiting} never became ready")
     return Projection(sum(sum(c[0]) for c in costs), clock, alone_time)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import sim
+from conftest import alive, child_processes
 from pipeline import experiment as E
 from pipeline.protocols import Experiment, Protocol, annealing_schedule, load_preset
 from pipeline.replay import replay_log
@@ -167,7 +168,7 @@ def test_killing_the_coordinator_stops_its_workers(tmp_path):
     while not (constant.exists() and constant.stat().st_size > 20_000) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert constant.exists(), "the constant-Gamma bed never started"
-    workers = _children(proc.pid)
+    workers = child_processes(proc.pid)
     assert workers, "no worker processes found"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
@@ -180,30 +181,9 @@ def test_killing_the_coordinator_stops_its_workers(tmp_path):
     # Idle workers too (the ramp's worker has nothing left to do): they poll once a second.
     # Without the watcher an idle worker lived on for good (found after every make test).
     deadline = time.monotonic() + 20
-    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+    while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert not [pid for pid in workers if _alive(pid)], "worker processes outlived their coordinator"
-
-
-def _children(pid: int) -> list[int]:
-    """Processes whose parent is pid (Linux /proc)."""
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+    assert not [pid for pid in workers if alive(pid)], "worker processes outlived their coordinator"
 
 
 def _soften_bed(monkeypatch, index: int) -> None:
