@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Callable
 
 from pipeline import recording
-from pipeline.protocols import Experiment, annealing_schedule, branch_tap, constant_schedule
+from pipeline.beds import bed_tasks
+from pipeline.projection import eta_seconds
+from pipeline.protocols import Experiment
 from pipeline.record import BedOutcome, BedTask, run_bed, watch_coordinator
 
 POLL_SECONDS = 0.5
@@ -26,21 +28,6 @@ POLL_SECONDS = 0.5
 
 class ExperimentError(RuntimeError):
     """An experiment that cannot be run as asked (executor, scheduler); one line."""
-
-
-def bed_tasks(experiment: Experiment, folder: Path) -> list[BedTask]:
-    p, scene = experiment.protocol, experiment.scene
-    schedule = tuple(annealing_schedule(p))
-    tasks = [BedTask(str(folder), b, p.kind, scene.replace(seed=scene.seed + b), p, schedule)
-             for b in range(p.beds)]
-    if p.kind == "annealing":
-        for parent in list(tasks):
-            for gamma in p.constant_gammas:
-                start = branch_tap(p, gamma)
-                tasks.append(BedTask(str(folder), len(tasks), "constant", parent.scene, p,
-                                     tuple(constant_schedule(p, start.gamma)),
-                                     parent_log=str(parent.log_path), parent_tap=start.tap))
-    return tasks
 
 
 def manifest_entry(task: BedTask) -> dict:
@@ -98,19 +85,31 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     total = sum(len(t.schedule) for t in tasks)
     t0 = time.perf_counter()
     seen: dict[int, int] = {}
+    clock: dict[int, tuple[int, float]] = {}  # bed -> (taps done, its seconds) when last polled
+    samples: list[tuple[str, float, float]] = []  # (phase, Gamma, seconds) of the taps seen
 
     def poll():
         infos = {t.bed: (_progress(t) if t.bed not in finished else {"taps_done": len(t.schedule)}) for t in tasks}
         done = sum(info.get("taps_done", 0) for info in infos.values())
         for t in tasks:
             info = infos[t.bed]
+            if "seconds" in info:
+                taps, seconds = info["taps_done"], info["seconds"]
+                before = clock.get(t.bed)
+                if before is not None and taps > before[0] and "gamma" in info:
+                    # Taps finished between two polls share the time; the last one's Gamma stands for all.
+                    samples.extend([(info["phase"], info["gamma"], (seconds - before[1]) / (taps - before[0]))]
+                                   * (taps - before[0]))
+                clock[t.bed] = (taps, seconds)
             if t.bed not in finished and info.get("taps_done", 0) != seen.get(t.bed) and "gamma" in info:
                 seen[t.bed] = info["taps_done"]
+                saved = [i.get("taps_done", 0) for i in infos.values()]
+                left = eta_seconds(experiment.protocol, samples, saved, workers)
                 report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
                        f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
                        f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
                        f"phi {info['phi']:.4f} | all beds {done}/{total} configurations, "
-                       f"ETA {_eta(time.perf_counter() - t0, done, total)}")
+                       f"ETA {_eta(time.perf_counter() - t0, done, total, left)}")
 
     def finish(outcome: BedOutcome):
         outcomes[outcome.bed] = outcome
@@ -158,11 +157,16 @@ def _order(tasks: list[BedTask]) -> list[BedTask]:
     return sorted(tasks, key=lambda t: (t.parent_log is not None, t.bed))
 
 
-def _eta(elapsed: float, done: int, total: int) -> str:
-    if done <= 0:
-        return "unknown"
-    left = elapsed / done * (total - done)
-    return f"{left / 60:.1f} min" if left >= 60 else f"{left:.0f} s"
+def _eta(elapsed: float, done: int, total: int, projected: float | None) -> str:
+    """The projected seconds still to go (pipeline.projection.eta_seconds) once there are any,
+    else the time so far scaled by the configurations still to save."""
+    if projected is None:
+        if done <= 0:
+            return "unknown"
+        projected = elapsed / done * (total - done)
+    if projected >= 7200:
+        return f"{projected / 3600:.1f} h"
+    return f"{projected / 60:.1f} min" if projected >= 60 else f"{projected:.0f} s"
 
 
 def _pool(executor: str, workers: int, scheduler: str | None):

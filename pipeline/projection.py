@@ -1,6 +1,6 @@
 """Projected wall time of an experiment from measured seconds per tap (the taps benchmark).
 
-The experiment's beds (pipeline.experiment.bed_tasks) are scheduled as run_experiment schedules
+The experiment's beds (pipeline.beds.bed_tasks) are scheduled as run_experiment schedules
 them: a bed starts on the first free worker once it is ready (a constant run once its parent has
 saved its start), in the order the beds became ready. A tap takes the seconds measured with one
 worker while a single bed is running and those measured with two workers busy otherwise: on
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.experiment import bed_tasks
+from pipeline.beds import bed_tasks
 from pipeline.protocols import Experiment, Protocol
 from sim import Scene
 
@@ -55,15 +55,22 @@ class Projection:
     alone: float  # of wall, the seconds during which a single bed ran
 
 
-def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 2) -> Projection:
-    """Seconds of the protocol's experiment on one worker and scheduled on `workers`."""
+def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 2,
+            saved: list[int] | None = None) -> Projection:
+    """Seconds of the protocol's experiment on one worker and scheduled on `workers`; with
+    `saved` (configurations already saved, per bed), the seconds still to go from there, each
+    bed with a tap under way counted from that tap's start."""
     tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
     costs = [([alone.of_tap(s) for s in t.schedule], [shared.of_tap(s) for s in t.schedule]) for t in tasks]
     index = {str(t.log_path): k for k, t in enumerate(tasks)}
     parent = [index.get(t.parent_log) for t in tasks]
-    saved = [0] * len(tasks)  # configurations saved so far, per bed
-    queue = [k for k in range(len(tasks)) if parent[k] is None]  # ready, not started
-    waiting = [k for k in range(len(tasks)) if parent[k] is not None]
+    saved = [0] * len(tasks) if saved is None else list(saved)  # configurations saved so far, per bed
+    started = [0 < saved[k] < len(costs[k][0]) for k in range(len(tasks))]
+    todo = [k for k in range(len(tasks)) if saved[k] < len(costs[k][0])]
+    # Beds under way first (they hold workers now), then those ready, in bed order.
+    queue = sorted((k for k in todo if started[k] or parent[k] is None or saved[parent[k]] > tasks[k].parent_tap),
+                   key=lambda k: (not started[k], k))
+    waiting = [k for k in todo if k not in queue]
     running: dict[int, float] = {}  # bed -> fraction of its current tap still to do
     clock = alone_time = 0.0
     while queue or running:
@@ -88,3 +95,21 @@ def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 
     if waiting:  # cannot happen while branch_tap picks a tap of the parent's own schedule
         raise ValueError(f"beds {waiting} never became ready")
     return Projection(sum(sum(c[0]) for c in costs), clock, alone_time)
+
+
+def eta_seconds(protocol: Protocol, samples: list[tuple[str, float, float]], saved: list[int],
+                workers: int) -> float | None:
+    """Seconds still to go, from the (phase, Gamma, seconds) of the taps seen so far: seconds per
+    tap fitted as a + b Gamma (taps cost more the harder they shake the bed), every tap at that
+    price, the beds scheduled as run_experiment schedules them. None until two Gammas are seen."""
+    taps = [(g, t) for phase, g, t in samples if phase not in ("deposit", "start")]
+    if len({g for g, _ in taps}) < 2:
+        return None
+    gammas, seconds = np.array(taps).T
+    b, a = np.polyfit(gammas, seconds, 1)
+    top = max(float(gammas.max()), protocol.gamma_max, *protocol.constant_gammas)
+    grid = np.array([0.0, top])
+    fitted = np.maximum(a + b * grid, 0.5 * seconds.min())  # a noisy slope must not make taps free
+    deposits = [t for phase, _, t in samples if phase == "deposit"]
+    cost = TapCost(grid, fitted, float(np.mean(deposits)) if deposits else float(seconds.mean()))
+    return project(protocol, cost, cost, workers, saved).wall

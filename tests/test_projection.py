@@ -1,7 +1,7 @@
 """The taps benchmark's projection schedules an experiment's beds as run_experiment does."""
 import numpy as np
 
-from pipeline.projection import TapCost, project
+from pipeline.projection import TapCost, eta_seconds, project
 from pipeline.protocols import Protocol
 
 # Seconds per tap equal to Gamma with one worker, three times that with two busy; a deposit 1 s.
@@ -29,3 +29,14 @@ def test_beds_that_always_run_side_by_side_pay_the_shared_price():
     # Each bed: deposit, Gamma 1 2 up, 1 down: 3 + 3 + 6 + 3 s shared, both at once.
     assert result.wall == 15.0 and result.alone == 0.0
     assert result.serial == 2 * (1 + 1 + 2 + 1)
+
+
+def test_the_eta_fits_seconds_against_gamma_and_schedules_what_is_left():
+    p = Protocol(kind="annealing", beds=1, delta_gamma=1.0, gamma_max=3.0, cycles=1,
+                 constant_gammas=(2.0,), constant_taps=3)
+    # Seen so far: the deposit (1 s) and the taps at Gamma 1 and 2 (2 s and 3 s): 1 + Gamma.
+    samples = [("deposit", 0.0, 1.0), ("up", 1.0, 2.0), ("up", 2.0, 3.0)]
+    # Left: the ramp's Gamma 3 and 2 (4 + 3 s, tap 4 saved at 7 s: the constant run starts), its
+    # last tap (Gamma 1, 2 s) beside the constant run's three taps at Gamma 2 (3 s each): 16 s.
+    assert eta_seconds(p, samples, saved=[3, 0], workers=2) == 16.0
+    assert eta_seconds(p, samples[:2], saved=[2, 0], workers=2) is None  # one Gamma: no slope yet
