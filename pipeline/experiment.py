@@ -83,7 +83,6 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     by_log = {str(t.log_path): t for t in tasks}
     outcomes: dict[int, BedOutcome] = {}
     total = sum(len(t.schedule) for t in tasks)
-    t0 = time.perf_counter()
     seen: dict[int, int] = {}
     clock: dict[int, tuple[int, float]] = {}  # bed -> (taps done, its seconds) when last polled
     samples: list[tuple[str, float, float]] = []  # (phase, Gamma, seconds) of the taps seen
@@ -94,13 +93,8 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
         for t in tasks:
             info = infos[t.bed]
             if "seconds" in info:
-                taps, seconds = info["taps_done"], info["seconds"]
-                before = clock.get(t.bed)
-                if before is not None and taps > before[0] and "gamma" in info:
-                    # Taps finished between two polls share the time; the last one's Gamma stands for all.
-                    samples.extend([(info["phase"], info["gamma"], (seconds - before[1]) / (taps - before[0]))]
-                                   * (taps - before[0]))
-                clock[t.bed] = (taps, seconds)
+                samples.extend(tap_samples(clock.get(t.bed), info))
+                clock[t.bed] = (info["taps_done"], info["seconds"])
             if t.bed not in finished and info.get("taps_done", 0) != seen.get(t.bed) and "gamma" in info:
                 seen[t.bed] = info["taps_done"]
                 saved = [i.get("taps_done", 0) for i in infos.values()]
@@ -109,7 +103,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                        f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
                        f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
                        f"phi {info['phi']:.4f} | all beds {done}/{total} configurations, "
-                       f"ETA {_eta(time.perf_counter() - t0, done, total, left)}")
+                       f"ETA {_eta(left)}")
 
     def finish(outcome: BedOutcome):
         outcomes[outcome.bed] = outcome
@@ -157,13 +151,23 @@ def _order(tasks: list[BedTask]) -> list[BedTask]:
     return sorted(tasks, key=lambda t: (t.parent_log is not None, t.bed))
 
 
-def _eta(elapsed: float, done: int, total: int, projected: float | None) -> str:
-    """The projected seconds still to go (pipeline.projection.eta_seconds) once there are any,
-    else the time so far scaled by the configurations still to save."""
+def tap_samples(before: tuple[int, float] | None, info: dict) -> list[tuple[str, float, float]]:
+    """(phase, Gamma, seconds) of the taps a bed finished since it was last polled at `before`
+    (taps done, its seconds). Taps finished between two polls share the time, the last one's
+    Gamma standing for all; a bed whose clock went back has restarted (a resume, or a progress
+    file left by a killed run), which gives no sample."""
+    if before is None or "gamma" not in info:
+        return []
+    taps, seconds = info["taps_done"] - before[0], info["seconds"] - before[1]
+    if taps <= 0 or seconds < 0:
+        return []
+    return [(info["phase"], info["gamma"], seconds / taps)] * taps
+
+
+def _eta(projected: float | None) -> str:
+    """The projected seconds still to go (pipeline.projection.eta_seconds)."""
     if projected is None:
-        if done <= 0:
-            return "unknown"
-        projected = elapsed / done * (total - done)
+        return "unknown"
     if projected >= 7200:
         return f"{projected / 3600:.1f} h"
     return f"{projected / 60:.1f} min" if projected >= 60 else f"{projected:.0f} s"

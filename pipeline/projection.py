@@ -97,18 +97,29 @@ def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 
     return Projection(sum(sum(c[0]) for c in costs), clock, alone_time)
 
 
+# A tap costs more the harder it shakes the bed: in the taps benchmark the steps per tap of the
+# reference scene grow about as 1 + Gamma / 3 (92k steps at Gamma 0.5, ~255k at 6). Until the
+# taps seen span FIT_SPAN_G in Gamma, the ETA scales that shape to them; then it fits a line.
+SHAPE_PER_G = 1.0 / 3.0
+FIT_SPAN_G, FIT_MIN_TAPS = 1.0, 5
+
+
 def eta_seconds(protocol: Protocol, samples: list[tuple[str, float, float]], saved: list[int],
                 workers: int) -> float | None:
-    """Seconds still to go, from the (phase, Gamma, seconds) of the taps seen so far: seconds per
-    tap fitted as a + b Gamma (taps cost more the harder they shake the bed), every tap at that
-    price, the beds scheduled as run_experiment schedules them. None until two Gammas are seen."""
+    """Seconds still to go, from the (phase, Gamma, seconds) of the taps seen so far, every tap at
+    the seconds fitted against Gamma, the beds scheduled as run_experiment schedules them. None
+    before the first tap."""
     taps = [(g, t) for phase, g, t in samples if phase not in ("deposit", "start")]
-    if len({g for g, _ in taps}) < 2:
+    if not taps:
         return None
     gammas, seconds = np.array(taps).T
-    b, a = np.polyfit(gammas, seconds, 1)
     top = max(float(gammas.max()), protocol.gamma_max, *protocol.constant_gammas)
     grid = np.array([0.0, top])
+    if len(taps) >= FIT_MIN_TAPS and np.ptp(gammas) >= FIT_SPAN_G:
+        b, a = np.polyfit(gammas, seconds, 1)
+    else:
+        a = float(np.mean(seconds / (1.0 + SHAPE_PER_G * gammas)))
+        b = a * SHAPE_PER_G
     fitted = np.maximum(a + b * grid, 0.5 * seconds.min())  # a noisy slope must not make taps free
     deposits = [t for phase, _, t in samples if phase == "deposit"]
     cost = TapCost(grid, fitted, float(np.mean(deposits)) if deposits else float(seconds.mean()))

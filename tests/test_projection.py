@@ -1,6 +1,7 @@
-"""The taps benchmark's projection schedules an experiment's beds as run_experiment does."""
+"""Projections of an experiment's wall time: the taps benchmark's and the progress ETA, both scheduling the beds as run_experiment does."""
 import numpy as np
 
+from pipeline.experiment import tap_samples
 from pipeline.projection import TapCost, eta_seconds, project
 from pipeline.protocols import Protocol
 
@@ -34,9 +35,22 @@ def test_beds_that_always_run_side_by_side_pay_the_shared_price():
 def test_the_eta_fits_seconds_against_gamma_and_schedules_what_is_left():
     p = Protocol(kind="annealing", beds=1, delta_gamma=1.0, gamma_max=3.0, cycles=1,
                  constant_gammas=(2.0,), constant_taps=3)
-    # Seen so far: the deposit (1 s) and the taps at Gamma 1 and 2 (2 s and 3 s): 1 + Gamma.
-    samples = [("deposit", 0.0, 1.0), ("up", 1.0, 2.0), ("up", 2.0, 3.0)]
+    # Seen so far: the deposit (1 s) and taps from Gamma 1 to 2 that took 1 + Gamma seconds.
+    samples = [("deposit", 0.0, 1.0)] + [("up", g, 1.0 + g) for g in (1.0, 1.25, 1.5, 1.75, 2.0)]
     # Left: the ramp's Gamma 3 and 2 (4 + 3 s, tap 4 saved at 7 s: the constant run starts), its
     # last tap (Gamma 1, 2 s) beside the constant run's three taps at Gamma 2 (3 s each): 16 s.
-    assert eta_seconds(p, samples, saved=[3, 0], workers=2) == 16.0
-    assert eta_seconds(p, samples[:2], saved=[2, 0], workers=2) is None  # one Gamma: no slope yet
+    assert abs(eta_seconds(p, samples, saved=[3, 0], workers=2) - 16.0) < 1e-9
+    # Fewer taps, or too narrow a range of Gamma, for a slope: the shape 1 + Gamma / 3 scaled to
+    # them. One tap at Gamma 1.5 that took 3 s: 2 s at Gamma 0, so 2 + 2/3 Gamma; left: Gamma 3
+    # and 2 (4 + 10/3 s), then Gamma 1 (8/3 s) beside three taps at Gamma 2 (10/3 s each).
+    eta = eta_seconds(p, [("up", 1.5, 3.0)], saved=[3, 0], workers=2)
+    assert abs(eta - (4 + 10 / 3 + 3 * 10 / 3)) < 1e-9
+    assert eta_seconds(p, [("deposit", 0.0, 1.0)], saved=[1, 0], workers=2) is None
+
+
+def test_eta_samples_share_time_between_polls_and_skip_a_restarted_bed():
+    info = {"taps_done": 7, "seconds": 30.0, "gamma": 2.0, "phase": "up"}
+    assert tap_samples((5, 20.0), info) == [("up", 2.0, 5.0)] * 2
+    # After a resume the bed's clock starts again while the stale progress file said more.
+    assert tap_samples((646, 3400.0), dict(info, taps_done=647, seconds=10.0)) == []
+    assert tap_samples(None, info) == [] and tap_samples((7, 30.0), info) == []
