@@ -10,9 +10,9 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   start, so every size is timed over the same stretch of the fall, in statistically the same state.
 - Dense bed: the reference bed, deposited once, copied kx times side by side and ky times on
   top of each other and relaxed until its kinetic energy first falls below the settle
-  criterion's bound (a stack compacts for tens of sqrt(d/g) after it is built), its disks numbered copy by copy, each copy in its deposit's
-  order (sim.placement numbers disks column by column, and a deposit moves them little
-  sideways). The full run also times the same numbers of disks in beds one copy tall, and the
+  criterion's bound (a stack compacts for tens of sqrt(d/g) after it is built), its disks
+  numbered copy by copy, each copy in its deposit's order (sim.placement numbers disks column
+  by column, and a deposit moves them little sideways). The full run also times the same numbers of disks in beds one copy tall, and the
   largest beds with their disks in a random permutation (statistically the placement's order
   before placement sorted it) and, dense, sorted by position. The one-copy-tall control repeats
   one copy side by side; at the largest size it is also timed as bands cut from the relaxed
@@ -77,8 +77,6 @@ def bench_growth(quick: bool = False) -> None:
         dense = sorted(set(sizes) | set(one_tall), key=lambda s: -s[0] * s[1])  # largest first: balanced
         with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
             prepared = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
-        if not quick:
-            prepared["banded"] = _write_banded_bed(tmp, prepared[largest][0], *largest)
         paths = {size: path for size, (path, _) in prepared.items()}
         jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
         jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed",
@@ -88,8 +86,9 @@ def bench_growth(quick: bool = False) -> None:
             jobs += [{"kind": "falling", "size": largest, "order": "random"}]
             jobs += [{"kind": "dense", "size": largest, "path": paths[largest], "order": order}
                      for order in ("random", "by cell")]
-            jobs += [{"kind": "dense", "size": (largest[0] * largest[1], 1), "path": paths["banded"],
-                      "order": "as placed", "layout": "bands", "relaxed": prepared["banded"][1]}]
+            banded, relaxed = _write_banded_bed(tmp, paths[largest], *largest)
+            jobs += [{"kind": "dense", "size": (largest[0] * largest[1], 1), "path": banded,
+                      "order": "as placed", "layout": "bands", "relaxed": relaxed}]
         baseline_kib = _baseline_kib()
         results = _measure(jobs, rounds)
     _print_method(rounds)

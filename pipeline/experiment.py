@@ -89,7 +89,8 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
 
     def poll():
         infos = {t.bed: (_progress(t) if t.bed not in finished else {"taps_done": len(t.schedule)}) for t in tasks}
-        done = sum(info.get("taps_done", 0) for info in infos.values())
+        saved = [info.get("taps_done", 0) for info in infos.values()]
+        done = sum(saved)
         for t in tasks:
             info = infos[t.bed]
             if "seconds" in info:
@@ -97,7 +98,6 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                 clock[t.bed] = (info["taps_done"], info["seconds"])
             if t.bed not in finished and info.get("taps_done", 0) != seen.get(t.bed) and "gamma" in info:
                 seen[t.bed] = info["taps_done"]
-                saved = [i.get("taps_done", 0) for i in infos.values()]
                 left = eta_seconds(experiment.protocol, samples, saved, workers)
                 report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
                        f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
