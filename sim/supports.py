@@ -205,6 +205,67 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
 
 
 @helper
+def _wall_and_disk_kept(pos, i, left, right, radius, width, d2):
+    """True when protocol_pass would keep a wall and a disk, (d1): the fast path of update_supports.
+
+    False means only "look closer": the state may still be kept (left == WALL, right == UNDEFINED
+    goes this way too and is always False here).
+    """
+    side = 1 if right == WALL else -1  # the wall's side
+    disk = left if right == WALL else right
+    if disk < 0:
+        return False
+    xi = pos[i, 0]
+    xd = pos[np.uint64(disk), 0]
+    yd = pos[np.uint64(disk), 1]
+    dx = xi - xd
+    dy = pos[i, 1] - yd
+    touching = dx * dx + dy * dy < d2
+    if side < 0:
+        return (touching & (radius - xi > 0.0) & (xd > xi)) and _above_chord(pos, i, WALL, disk, width)
+    return (touching & (radius - (width - xi) > 0.0) & (xd < xi)) and _above_chord(pos, i, disk, WALL, width)
+
+
+@helper
+def _one_support_kept(pos, i, left, right, full_start, full_j, box_y, radius, width, d2):
+    """True when protocol_pass would keep one supporting disk, (c1) finding no second: the fast
+    path of update_supports. The same tests as _find_second, without a branch per partner."""
+    first = left if left >= 0 else right
+    side = -1 if left >= 0 else 1  # where the first support should be
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    xf = pos[np.uint64(first), 0]
+    yf = pos[np.uint64(first), 1]
+    on_side = (xf < xi) if side < 0 else (xf > xi)
+    touching = (xi - xf) * (xi - xf) + (yi - yf) * (yi - yf) < d2
+    if not (touching & on_side) or radius - (yi - box_y) > 0.0:
+        return False
+    # A side wall on the other side that holds i up with the first support is a second support.
+    if side < 0:
+        if radius - (width - xi) > 0.0 and _above_chord(pos, i, first, WALL, width):
+            return False
+    elif radius - xi > 0.0 and _above_chord(pos, i, WALL, first, width):
+        return False
+    cfx = 0.5 * (xi + xf)
+    cfy = 0.5 * (yi + yf)
+    found = False
+    for k in range(np.uint64(full_start[i]), np.uint64(full_start[i + 1])):  # unsigned: see sim.step
+        j = full_j[k]
+        xj = pos[np.uint64(j), 0]
+        yj = pos[np.uint64(j), 1]
+        dx = xi - xj
+        dy = yi - yj
+        cjx = 0.5 * (xi + xj)
+        cjy = 0.5 * (yi + yj)
+        if side < 0:  # first on the left, j on the right: _above_chord(i, first, j)
+            ok = (xj > xi) & ((yi - cfy) * (cjx - cfx) > (cjy - cfy) * (xi - cfx))
+        else:  # j on the left, first on the right: _above_chord(i, j, first)
+            ok = (xj < xi) & ((yi - cjy) * (cfx - cjx) > (cfy - cjy) * (xi - cjx))
+        found |= ok & (dx * dx + dy * dy < d2) & (j != first)
+    return not found
+
+
+@helper
 def _emit(events, n_ev, step, i, side, old, new):
     events[n_ev, 0] = step
     events[n_ev, 1] = i
@@ -247,9 +308,16 @@ def update_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, box_v,
             above = (yi - cyl) * (0.5 * (xi + xr) - cxl) > (0.5 * (yi + yr) - cyl) * (xi - cxl)
             if in_contact & sides & above:
                 continue
-        elif old_l == WALL and old_r == WALL and radius - (yi - box_y) > 0.0:
-            continue
-        elif old_l == UNDEFINED and old_r == UNDEFINED and n_touch[u] == 0:
+        elif old_l == WALL and old_r == WALL:
+            if radius - (yi - box_y) > 0.0:
+                continue
+        elif old_l == UNDEFINED and old_r == UNDEFINED:
+            if n_touch[u] == 0:
+                continue
+        elif old_l == WALL or old_r == WALL:
+            if _wall_and_disk_kept(pos, u, old_l, old_r, radius, width, d2):
+                continue
+        elif _one_support_kept(pos, u, old_l, old_r, full_start, full_j, box_y, radius, width, d2):
             continue
         left = old_l
         right = old_r

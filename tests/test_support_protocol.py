@@ -7,7 +7,7 @@ contact points (4.65, 4.7) and (5.35, 4.7) make a chord below i's centre.
 import numpy as np
 import pytest
 
-from sim.supports import full_rows, protocol_pass, update_supports
+from sim.supports import MAX_PASSES, full_rows, protocol_pass, update_supports
 from tracker.events import SIDE_LEFT, SIDE_RIGHT, UNDEFINED as U, WALL as W
 
 WIDTH = 10.0
@@ -221,3 +221,62 @@ def test_protocol_is_deterministic_and_iteration_settles(seed):
         assert stuck == 0
         out.append((n_left.copy(), n_right.copy()))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+
+
+def _reference_supports(pos, vel, n_left, n_right, full_start, full_j, box_y, width):
+    """Every disk iterated to its fixed point with protocol_pass alone, no fast path."""
+    left, right = n_left.copy(), n_right.copy()
+    for i in range(len(pos)):
+        for _ in range(MAX_PASSES):
+            new = protocol_pass(pos, vel, i, left[i], right[i], full_start, full_j, box_y, 0.0, 0.5, width)
+            if new == (left[i], right[i]):
+                break
+            left[i], right[i] = new
+    return left, right
+
+
+def _kind(left, right):
+    """The protocol case a state falls in: a, b, c, d or e (DESIGN.md, Sec. 3)."""
+    if left == W and right == W:
+        return "a"
+    if left >= 0 and right >= 0:
+        return "b"
+    if (left == W and right >= 0) or (right == W and left >= 0):
+        return "d"
+    if left >= 0 or right >= 0:
+        return "c"
+    return "e"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_paths_give_what_the_protocol_gives(seed):
+    """update_supports skips a disk whose state protocol_pass would keep, by cheaper tests of
+    its own ((a), (b1), (c1), (d1)); on a jittered packing, jittered again, it must agree with
+    protocol_pass alone for every disk, whether the state was kept or not."""
+    rng = np.random.default_rng(seed)
+    width = 6.0
+    # A triangular lattice of spacing 0.99 (neighbours overlap by 0.01) touching base and walls.
+    points = [(0.49 + 0.99 * c + (0.495 if r % 2 else 0.0), 0.49 + 0.857 * r)
+              for r in range(8) for c in range(6) if 0.49 + 0.99 * c + (0.495 if r % 2 else 0.0) < width - 0.45]
+    pos = np.array(points) + rng.normal(0.0, 0.02, (len(points), 2))
+    n = len(pos)
+    vel = np.zeros_like(pos)
+    vel[:, 1] = -0.1  # falling: case (e) may find first supports
+    full_start, full_j = _rows(n)
+    n_left = np.full(n, U, np.int64)
+    n_right = n_left.copy()
+    events = np.zeros((8 * n, 5), np.int64)
+    update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, width, 0, False, events, 0,
+                    np.ones(n, np.int64))
+    kinds = {_kind(a, b) for a, b in zip(n_left, n_right)}
+    assert kinds >= {"a", "b", "c", "d"}, kinds  # every fast path is exercised
+    kept_and_changed = 0
+    for _ in range(20):
+        moved = pos + rng.normal(0.0, 0.01, pos.shape)
+        expected = _reference_supports(moved, vel, n_left, n_right, full_start, full_j, 0.0, width)
+        got_l, got_r = n_left.copy(), n_right.copy()
+        update_supports(moved, vel, got_l, got_r, full_start, full_j, 0.0, 0.0, 0.5, width, 0, False, events, 0,
+                        np.ones(n, np.int64))
+        assert np.array_equal(got_l, expected[0]) and np.array_equal(got_r, expected[1])
+        kept_and_changed += np.sum((got_l == n_left) & (got_r == n_right)) > 0 and np.sum(got_l != n_left) > 0
+    assert kept_and_changed > 0  # the jitter both keeps and breaks supports
