@@ -349,7 +349,7 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     import tempfile
 
     from pipeline.experiment import run_experiment
-    from pipeline.projection import TapCost, project
+    from pipeline.projection import TapCost, critical_path, project
     from pipeline.protocols import Experiment, Protocol, annealing_schedule, load_preset
     from pipeline.tables import recording_tables
 
@@ -407,6 +407,13 @@ def bench_taps(scene: Scene, quick: bool) -> None:
               f"workers, {projected.alone / 3600:.2f} h of it with a single bed running (pipeline/projection.py; "
               f"{bound.wall / 3600:.2f} h with every tap at the two-worker price); "
               f"{projected.serial / 3600:.2f} h on one worker")
+    p = load_preset("paper").protocol
+    steps = critical_path(p, TapCost.of(saved["paper", 1], "settle_steps"))
+    seconds = critical_path(p, TapCost.of(saved["paper", 1]))
+    print(f"- the `paper` preset's longest chain of taps that must run one after another (the ramp up to "
+          f"the tap a constant run starts from, then that run): {steps / 1e6:.0f} M steps, {seconds / 3600:.2f} h "
+          f"at the one-worker seconds ({1e6 * seconds / steps:.1f} us per step), which no schedule on any "
+          f"number of workers beats; 1 h needs {3600e6 / steps:.1f} us per step along it")
 
 
 def _per_gamma(entries) -> dict:

@@ -33,12 +33,13 @@ class TapCost:
     deposit: float
 
     @classmethod
-    def of(cls, saved) -> "TapCost":
-        """From the SavedTap entries of a recorded run (mean seconds per Gamma, phases pooled)."""
+    def of(cls, saved, field: str = "wall_seconds") -> "TapCost":
+        """From the SavedTap entries of a recorded run (mean seconds per Gamma, phases pooled);
+        with field="settle_steps", steps instead of seconds."""
         taps = [e for e in saved if e.phase not in ("deposit", "start")]
         gammas = np.array(sorted({e.gamma for e in taps}))
-        seconds = np.array([np.mean([e.wall_seconds for e in taps if e.gamma == g]) for g in gammas])
-        return cls(gammas, seconds, float(np.mean([e.wall_seconds for e in saved if e.phase == "deposit"])))
+        seconds = np.array([np.mean([getattr(e, field) for e in taps if e.gamma == g]) for g in gammas])
+        return cls(gammas, seconds, float(np.mean([getattr(e, field) for e in saved if e.phase == "deposit"])))
 
     def of_tap(self, spec) -> float:
         if spec.phase == "deposit":
@@ -95,6 +96,22 @@ def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 
     if waiting:  # cannot happen while branch_tap picks a tap of the parent's own schedule
         raise ValueError(f"beds {waiting} never became ready")
     return Projection(sum(sum(c[0]) for c in costs), clock, alone_time)
+
+
+def critical_path(protocol: Protocol, cost: TapCost) -> float:
+    """The cost of the longest chain of taps that must run one after another: a bed's taps after
+    those of its parent up to the configuration it starts from. No schedule on any number of
+    workers finishes sooner than this chain at the one-worker price."""
+    tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
+    index = {str(t.log_path): k for k, t in enumerate(tasks)}
+
+    def chain(k: int, taps: int) -> float:
+        t = tasks[k]
+        own = sum(cost.of_tap(s) for s in t.schedule[:taps])
+        parent = index.get(t.parent_log)
+        return own + (chain(parent, t.parent_tap + 1) if parent is not None else 0.0)
+
+    return max(chain(k, len(t.schedule)) for k, t in enumerate(tasks))
 
 
 # A tap costs more the harder it shakes the bed: in the taps benchmark the steps per tap of the

@@ -2,7 +2,7 @@
 import numpy as np
 
 from pipeline.experiment import tap_samples
-from pipeline.projection import TapCost, eta_seconds, project
+from pipeline.projection import TapCost, critical_path, eta_seconds, project
 from pipeline.protocols import Protocol
 
 # Seconds per tap equal to Gamma with one worker, three times that with two busy; a deposit 1 s.
@@ -54,3 +54,13 @@ def test_eta_samples_share_time_between_polls_and_skip_a_restarted_bed():
     # After a resume the bed's clock starts again while the stale progress file said more.
     assert tap_samples((646, 3400.0), dict(info, taps_done=647, seconds=10.0)) == []
     assert tap_samples(None, info) == [] and tap_samples((7, 30.0), info) == []
+
+
+def test_the_critical_path_is_the_longest_chain_of_dependent_taps():
+    p = Protocol(kind="annealing", beds=1, delta_gamma=1.0, gamma_max=3.0, cycles=1,
+                 constant_gammas=(2.0, 1.0), constant_taps=3)
+    # Ramp: deposit 1 s, Gamma 1 2 3 up, 2 1 down (9 s in all). The run at 2 starts from tap 4
+    # (deposit to Gamma 2 down: 9 s) and adds 3 x 2 s; the run at 1 starts from tap 5 (10 s) and
+    # adds 3 x 1 s. The longest chain: 9 + 6 = 15 s, whatever the number of workers.
+    assert critical_path(p, ALONE) == 15.0
+    assert project(p, ALONE, ALONE, workers=8).wall == 15.0
