@@ -410,8 +410,8 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     p = load_preset("paper").protocol
     steps = critical_path(p, TapCost.of(saved["paper", 1], "settle_steps"))
     seconds = critical_path(p, TapCost.of(saved["paper", 1]))
-    print(f"- the `paper` preset's longest chain of taps that must run one after another (the ramp up to "
-          f"the tap a constant run starts from, then that run): {steps / 1e6:.0f} M steps, {seconds / 3600:.2f} h "
+    print(f"- the `paper` preset's longest chain of taps that must run one after another (the ramp, up "
+          f"and back down to the tap a constant run starts from, then that run): {steps / 1e6:.0f} M steps, {seconds / 3600:.2f} h "
           f"at the one-worker seconds ({1e6 * seconds / steps:.1f} us per step), which no schedule on any "
           f"number of workers beats; 1 h needs {3600e6 / steps:.1f} us per step along it")
 

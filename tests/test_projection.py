@@ -64,3 +64,16 @@ def test_the_critical_path_is_the_longest_chain_of_dependent_taps():
     # adds 3 x 1 s. The longest chain: 9 + 6 = 15 s, whatever the number of workers.
     assert critical_path(p, ALONE) == 15.0
     assert project(p, ALONE, ALONE, workers=8).wall == 15.0
+
+
+def test_tap_costs_from_saved_entries_average_per_gamma_in_seconds_or_steps():
+    from types import SimpleNamespace as Entry
+    saved = [Entry(phase="deposit", gamma=0.0, wall_seconds=9.0, settle_steps=900),
+             Entry(phase="up", gamma=1.0, wall_seconds=2.0, settle_steps=200),
+             Entry(phase="down", gamma=1.0, wall_seconds=4.0, settle_steps=400),
+             Entry(phase="up", gamma=2.0, wall_seconds=5.0, settle_steps=500),
+             Entry(phase="start", gamma=2.0, wall_seconds=99.0, settle_steps=0)]  # not a tap
+    seconds, steps = TapCost.of(saved), TapCost.of(saved, "settle_steps")
+    assert seconds.gammas.tolist() == [1.0, 2.0] and seconds.seconds.tolist() == [3.0, 5.0]
+    assert seconds.deposit == 9.0
+    assert steps.seconds.tolist() == [300.0, 500.0] and steps.deposit == 900.0

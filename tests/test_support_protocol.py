@@ -7,7 +7,8 @@ contact points (4.65, 4.7) and (5.35, 4.7) make a chord below i's centre.
 import numpy as np
 import pytest
 
-from sim.supports import MAX_PASSES, full_rows, protocol_pass, update_supports
+from sim.supports import (MAX_PASSES, _one_support_kept, _wall_and_disk_kept, full_rows, protocol_pass,
+                          update_supports)
 from tracker.events import SIDE_LEFT, SIDE_RIGHT, UNDEFINED as U, WALL as W
 
 WIDTH = 10.0
@@ -248,16 +249,11 @@ def _kind(left, right):
     return "e"
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_fast_paths_give_what_the_protocol_gives(seed):
-    """update_supports skips a disk whose state protocol_pass would keep, by cheaper tests of
-    its own ((a), (b1), (c1), (d1)); on a jittered packing, jittered again, it must agree with
-    protocol_pass alone for every disk, whether the state was kept or not."""
-    rng = np.random.default_rng(seed)
-    width = 6.0
-    # A triangular lattice of spacing 0.99 (neighbours overlap by 0.01) touching base and walls.
+def _jittered_lattice(rng, width):
+    """A triangular lattice of spacing 0.99 (neighbours overlap by 0.01), jittered, resting on the
+    base and touching both side walls, with its supports found from scratch as it falls."""
     points = [(0.49 + 0.99 * c + (0.495 if r % 2 else 0.0), 0.49 + 0.857 * r)
-              for r in range(8) for c in range(6) if 0.49 + 0.99 * c + (0.495 if r % 2 else 0.0) < width - 0.45]
+              for r in range(8) for c in range(6 if r % 2 == 0 else 5)]
     pos = np.array(points) + rng.normal(0.0, 0.02, (len(points), 2))
     n = len(pos)
     vel = np.zeros_like(pos)
@@ -265,18 +261,67 @@ def test_fast_paths_give_what_the_protocol_gives(seed):
     full_start, full_j = _rows(n)
     n_left = np.full(n, U, np.int64)
     n_right = n_left.copy()
-    events = np.zeros((8 * n, 5), np.int64)
-    update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, width, 0, False, events, 0,
-                    np.ones(n, np.int64))
+    update_supports(pos, vel, n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, width, 0, False,
+                    np.zeros((8 * n, 5), np.int64), 0, np.ones(n, np.int64))
+    return pos, vel, n_left, n_right, full_start, full_j
+
+
+# Even rows end at x = 5.44: their last disk touches a right wall at 5.93, the first the left.
+LATTICE_WIDTH = 5.93
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_paths_give_what_the_protocol_gives(seed):
+    """update_supports skips a disk whose state protocol_pass would keep, by cheaper tests of
+    its own ((a), (b1), (c1), (d1)); on a jittered packing, jittered again, it must agree with
+    protocol_pass alone for every disk, whether the state was kept or not."""
+    rng = np.random.default_rng(seed)
+    width = LATTICE_WIDTH
+    pos, vel, n_left, n_right, full_start, full_j = _jittered_lattice(rng, width)
+    n = len(pos)
     kinds = {_kind(a, b) for a, b in zip(n_left, n_right)}
     assert kinds >= {"a", "b", "c", "d"}, kinds  # every fast path is exercised
-    kept_and_changed = 0
-    for _ in range(20):
-        moved = pos + rng.normal(0.0, 0.01, pos.shape)
+    events = np.zeros((8 * n, 5), np.int64)
+    for scale in [0.01] * 10 + [0.05] * 10:  # small moves keep most states, larger ones break them
+        moved = pos + rng.normal(0.0, scale, pos.shape)
         expected = _reference_supports(moved, vel, n_left, n_right, full_start, full_j, 0.0, width)
         got_l, got_r = n_left.copy(), n_right.copy()
         update_supports(moved, vel, got_l, got_r, full_start, full_j, 0.0, 0.0, 0.5, width, 0, False, events, 0,
                         np.ones(n, np.int64))
         assert np.array_equal(got_l, expected[0]) and np.array_equal(got_r, expected[1])
-        kept_and_changed += np.sum((got_l == n_left) & (got_r == n_right)) > 0 and np.sum(got_l != n_left) > 0
-    assert kept_and_changed > 0  # the jitter both keeps and breaks supports
+
+
+def test_the_fast_path_tests_are_exactly_the_protocols():
+    """The fast paths of cases (c) and (d) say "kept" exactly when protocol_pass keeps the state:
+    a fast path that never fired, or fired once too often, would fail here. Every variant is
+    seen both kept and changed: either wall, a first support on either side."""
+    width = LATTICE_WIDTH
+    outcomes = {}
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        pos, vel, n_left, n_right, full_start, full_j = _jittered_lattice(rng, width)
+        for scale in [0.01] * 5 + [0.05] * 5 + [0.15] * 5:
+            moved = pos + rng.normal(0.0, scale, pos.shape)
+            for i, (left, right) in enumerate(zip(n_left, n_right)):
+                kind = _kind(left, right)
+                if kind not in ("c", "d"):
+                    continue
+                kept = protocol_pass(moved, vel, i, left, right, full_start, full_j, 0.0, 0.0, 0.5, width) == (left, right)
+                if kind == "d":
+                    fast = _wall_and_disk_kept(moved, i, left, right, 0.5, width, 1.0)
+                    variant = "d, wall on the left" if left == W else "d, wall on the right"
+                else:
+                    fast = _one_support_kept(moved, i, left, right, full_start, full_j, 0.0, 0.5, width, 1.0)
+                    variant = "c, first on the left" if left >= 0 else "c, first on the right"
+                assert fast == kept, (seed, scale, i, left, right)
+                outcomes.setdefault(variant, set()).add(kept)
+    assert outcomes == {v: {True, False} for v in ("d, wall on the left", "d, wall on the right",
+                                                    "c, first on the left", "c, first on the right")}, outcomes
+    # (d4), too rare in a lattice: the disk slips under i to the wall's side, while the chord
+    # through the wall's contact point still passes below i; only the side test sees it.
+    for left, right, wall_x, sign in ((W, 1, 0.0, 1.0), (1, W, width, -1.0)):
+        pos = np.array([(wall_x + sign * 0.45, 2.0), (wall_x + sign * 0.40, 1.1)])
+        full_start, full_j = _rows(2)
+        assert protocol_pass(pos, np.zeros_like(pos), 0, left, right, full_start, full_j, 0.0, 0.0, 0.5,
+                             width) != (left, right)
+        assert not _wall_and_disk_kept(pos, 0, left, right, 0.5, width, 1.0)
