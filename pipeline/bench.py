@@ -398,9 +398,10 @@ def bench_taps(scene: Scene, quick: bool) -> None:
             row += [f"{one[0]:,.0f}" if one else "-", f"{one[1]:.2f}" if one else "-", f"{two[1]:.2f}" if two else "-"]
         print(f"| {key[0]:g} | {key[1]} | " + " | ".join(row) + " |")
     print()
+    costs = {key: TapCost.of(entries) for key, entries in saved.items()}
     for preset, measured in (("paper", "paper"), ("fast", "fast"), ("figures", "paper")):
         p = load_preset(preset).protocol
-        alone_cost, shared_cost = TapCost.of(saved[measured, 1]), TapCost.of(saved[measured, 2])
+        alone_cost, shared_cost = costs[measured, 1], costs[measured, 2]
         projected, bound = project(p, alone_cost, shared_cost), project(p, shared_cost, shared_cost)
         print(f"- projected `{preset}` preset ({p.beds} bed(s) x ({len(annealing_schedule(p)) - 1} ramp taps + "
               f"{len(p.constant_gammas)} x {p.constant_taps} constant taps)): {projected.wall / 3600:.2f} h on two "
@@ -409,7 +410,7 @@ def bench_taps(scene: Scene, quick: bool) -> None:
               f"{projected.serial / 3600:.2f} h on one worker")
     p = load_preset("paper").protocol
     steps = critical_path(p, TapCost.of(saved["paper", 1], "settle_steps"))
-    seconds = critical_path(p, TapCost.of(saved["paper", 1]))
+    seconds = critical_path(p, costs["paper", 1])
     print(f"- the `paper` preset's longest chain of taps that must run one after another (the ramp, up "
           f"and back down to the tap a constant run starts from, then that run): {steps / 1e6:.0f} M steps, {seconds / 3600:.2f} h "
           f"at the one-worker seconds ({1e6 * seconds / steps:.1f} us per step), which no schedule on any "

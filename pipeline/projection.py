@@ -56,15 +56,20 @@ class Projection:
     alone: float  # of wall, the seconds during which a single bed ran
 
 
+def _beds(protocol: Protocol):
+    """The protocol's beds as run_experiment runs them, and each one's parent (an index, or None)."""
+    tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
+    index = {str(t.log_path): k for k, t in enumerate(tasks)}
+    return tasks, [index.get(t.parent_log) for t in tasks]
+
+
 def project(protocol: Protocol, alone: TapCost, shared: TapCost, workers: int = 2,
             saved: list[int] | None = None) -> Projection:
     """Seconds of the protocol's experiment on one worker and scheduled on `workers`; with
     `saved` (configurations already saved, per bed), the seconds still to go from there, each
     bed with a tap under way counted from that tap's start."""
-    tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
+    tasks, parent = _beds(protocol)
     costs = [([alone.of_tap(s) for s in t.schedule], [shared.of_tap(s) for s in t.schedule]) for t in tasks]
-    index = {str(t.log_path): k for k, t in enumerate(tasks)}
-    parent = [index.get(t.parent_log) for t in tasks]
     saved = [0] * len(tasks) if saved is None else list(saved)  # configurations saved so far, per bed
     started = [0 < saved[k] < len(costs[k][0]) for k in range(len(tasks))]
     todo = [k for k in range(len(tasks)) if saved[k] < len(costs[k][0])]
@@ -102,14 +107,11 @@ def critical_path(protocol: Protocol, cost: TapCost) -> float:
     """The cost of the longest chain of taps that must run one after another: a bed's taps after
     those of its parent up to the configuration it starts from. No schedule on any number of
     workers finishes sooner than this chain at the one-worker price."""
-    tasks = bed_tasks(Experiment(Scene(), protocol), Path("projection"))
-    index = {str(t.log_path): k for k, t in enumerate(tasks)}
+    tasks, parent = _beds(protocol)
 
     def chain(k: int, taps: int) -> float:
-        t = tasks[k]
-        own = sum(cost.of_tap(s) for s in t.schedule[:taps])
-        parent = index.get(t.parent_log)
-        return own + (chain(parent, t.parent_tap + 1) if parent is not None else 0.0)
+        own = sum(cost.of_tap(s) for s in tasks[k].schedule[:taps])
+        return own + (chain(parent[k], tasks[k].parent_tap + 1) if parent[k] is not None else 0.0)
 
     return max(chain(k, len(t.schedule)) for k, t in enumerate(tasks))
 

@@ -93,6 +93,32 @@ def _lower(pos, a, b):
 
 
 @helper
+def _second_qualifies(pos, i, j, first, side, cfx, cfy, d2):
+    """Whether partner j of i, on `side`, holds i up with `first` (contact point cfx, cfy) on
+    the other side: _side, _touching and _above_chord written out so that they evaluate without
+    a branch (this runs every step for every disk held by one support)."""
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    xj = pos[np.uint64(j), 0]
+    yj = pos[np.uint64(j), 1]
+    cjx = 0.5 * (xi + xj)
+    cjy = 0.5 * (yi + yj)
+    if side < 0:  # j on the left, first on the right: _above_chord(i, j, first)
+        ok = (xj < xi) & ((yi - cjy) * (cfx - cjx) > (cfy - cjy) * (xi - cjx))
+    else:  # first on the left, j on the right: _above_chord(i, first, j)
+        ok = (xj > xi) & ((yi - cfy) * (cjx - cfx) > (cjy - cfy) * (xi - cfx))
+    return ok & ((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj) < d2) & (j != first)
+
+
+@helper
+def _wall_second(pos, i, first, side, box_y, radius, width):
+    """Whether the side wall on `side` holds i up with `first` on the other side."""
+    if not _touching(pos, i, WALL, side, box_y, radius, width):
+        return False
+    return _above_chord(pos, i, WALL, first, width) if side < 0 else _above_chord(pos, i, first, WALL, width)
+
+
+@helper
 def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     """(c1): the contact on `side` of i that, with `first` on the other side, holds i up.
 
@@ -100,17 +126,15 @@ def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
     """
     best = UNDEFINED
     best_y = math.inf
-    if _touching(pos, i, WALL, side, box_y, radius, width):
-        ok = _above_chord(pos, i, WALL, first, width) if side < 0 else _above_chord(pos, i, first, WALL, width)
-        if ok:
-            best = WALL
-            best_y = pos[i, 1]
+    if _wall_second(pos, i, first, side, box_y, radius, width):
+        best = WALL
+        best_y = pos[i, 1]
+    d = 2.0 * radius
+    cfx = 0.5 * (pos[i, 0] + pos[first, 0])  # the first support's contact point
+    cfy = 0.5 * (pos[i, 1] + pos[first, 1])
     for k in range(np.uint64(full_start[i]), np.uint64(full_start[i + 1])):  # unsigned: see sim.step
         j = full_j[k]
-        if j == first or _side(pos, i, j) != side or not _touching(pos, i, j, 0, box_y, radius, width):
-            continue
-        ok = _above_chord(pos, i, j, first, width) if side < 0 else _above_chord(pos, i, first, j, width)
-        if ok:
+        if _second_qualifies(pos, i, j, first, side, cfx, cfy, d * d):
             y = 0.5 * (pos[i, 1] + pos[j, 1])
             if y < best_y or (y == best_y and j < best):
                 best = j
@@ -229,7 +253,7 @@ def _wall_and_disk_kept(pos, i, left, right, radius, width, d2):
 @helper
 def _one_support_kept(pos, i, left, right, full_start, full_j, box_y, radius, width, d2):
     """True when protocol_pass would keep one supporting disk, (c1) finding no second: the fast
-    path of update_supports. The same tests as _find_second, without a branch per partner."""
+    path of update_supports, case (c) without its dispatch and with no search for the lowest."""
     first = left if left >= 0 else right
     side = -1 if left >= 0 else 1  # where the first support should be
     xi = pos[i, 0]
@@ -240,28 +264,13 @@ def _one_support_kept(pos, i, left, right, full_start, full_j, box_y, radius, wi
     touching = (xi - xf) * (xi - xf) + (yi - yf) * (yi - yf) < d2
     if not (touching & on_side) or radius - (yi - box_y) > 0.0:
         return False
-    # A side wall on the other side that holds i up with the first support is a second support.
-    if side < 0:
-        if radius - (width - xi) > 0.0 and _above_chord(pos, i, first, WALL, width):
-            return False
-    elif radius - xi > 0.0 and _above_chord(pos, i, WALL, first, width):
+    if _wall_second(pos, i, first, -side, box_y, radius, width):
         return False
     cfx = 0.5 * (xi + xf)
     cfy = 0.5 * (yi + yf)
     found = False
     for k in range(np.uint64(full_start[i]), np.uint64(full_start[i + 1])):  # unsigned: see sim.step
-        j = full_j[k]
-        xj = pos[np.uint64(j), 0]
-        yj = pos[np.uint64(j), 1]
-        dx = xi - xj
-        dy = yi - yj
-        cjx = 0.5 * (xi + xj)
-        cjy = 0.5 * (yi + yj)
-        if side < 0:  # first on the left, j on the right: _above_chord(i, first, j)
-            ok = (xj > xi) & ((yi - cfy) * (cjx - cfx) > (cjy - cfy) * (xi - cfx))
-        else:  # j on the left, first on the right: _above_chord(i, j, first)
-            ok = (xj < xi) & ((yi - cjy) * (cfx - cjx) > (cfy - cjy) * (xi - cjx))
-        found |= ok & (dx * dx + dy * dy < d2) & (j != first)
+        found |= _second_qualifies(pos, i, full_j[k], first, -side, cfx, cfy, d2)
     return not found
 
 
