@@ -359,6 +359,10 @@ def bench_taps(scene: Scene, quick: bool) -> None:
     fast_protocol = dataclasses.replace(protocol, settle_steps=fast.protocol.settle_steps)
     runs = {("paper", 1): (scene, protocol), ("paper", 2): (scene, protocol),
             ("fast", 1): (fast.scene, fast_protocol), ("fast", 2): (fast.scene, fast_protocol)}
+    bed = Simulation.random(scene)
+    deposit(bed)
+    probe = _settled_copy(scene, bed, events=True)
+    speeds = [_speed(probe)]
     walls, saved = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for (preset, workers), (run_scene, run_protocol) in runs.items():
@@ -368,6 +372,7 @@ def bench_taps(scene: Scene, quick: bool) -> None:
                                       report=lambda line: None)
             walls[preset, workers] = time.perf_counter() - t0
             saved[preset, workers] = [entry for o in outcomes for entry in o.saved]
+            speeds.append(_speed(probe))
         table_rates = []
         for static in (False, True):
             t0 = time.perf_counter()
@@ -386,6 +391,9 @@ def bench_taps(scene: Scene, quick: bool) -> None:
         print(f"- two workers against one ({preset} scene): {walls[preset, 1] / walls[preset, 2]:.2f}x")
     print(f"- replay to tables of this annealing recording: {table_rates[0]:.1f} saved configurations/s, "
           f"{table_rates[1]:.1f} with the static criteria")
+    print(f"- the machine's speed through the group: the dense bed (512 disks, supports and events) alone, "
+          f"in wall us per step, before the first run, after each run: {', '.join(f'{v:.1f}' for v in speeds)} "
+          f"(the seconds below scale with it)")
     print()
     print("| Gamma | phase | steps per tap, paper | s per tap, paper, 1 worker | s per tap, paper, 2 workers "
           "| steps per tap, fast | s per tap, fast, 1 worker | s per tap, fast, 2 workers |")
@@ -415,6 +423,19 @@ def bench_taps(scene: Scene, quick: bool) -> None:
           f"and back down to the tap a constant run starts from, then that run): {steps / 1e6:.0f} M steps, {seconds / 3600:.2f} h "
           f"at the one-worker seconds ({1e6 * seconds / steps:.1f} us per step), which no schedule on any "
           f"number of workers beats; 1 h needs {3600e6 / steps:.1f} us per step along it")
+
+
+# Steps of one reading of the machine's speed: about 0.1-0.2 s, so that a slow spell shows.
+SPEED_STEPS = 5000
+
+
+def _speed(bed: Simulation) -> float:
+    """Wall us per step of bed over SPEED_STEPS steps: the machine's speed at this moment (wall,
+    like the taps' seconds, so that it shows the spells when the VM gets less of a core)."""
+    t0 = time.perf_counter()
+    bed.run(SPEED_STEPS)
+    bed.take_events()
+    return (time.perf_counter() - t0) / SPEED_STEPS * 1e6
 
 
 def _per_gamma(entries) -> dict:

@@ -1,15 +1,14 @@
-"""The `arches` command line. Bad input gets one line on stderr and exit status 2."""
+"""The `arches` command line. Bad input gets one line on stderr and exit status 2; a file that
+cannot be read or written (permissions, a full or read-only disk) gets one line and status 1.
+
+Everything beyond argparse is imported inside main, so that a Ctrl-C while numba and pandas load
+is the same one line as a Ctrl-C later.
+"""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-
-from pipeline.experiment import ExperimentError
-from pipeline.log_reader import LogError
-from pipeline.recording import RecordingError
-from pipeline.report import ReportError
-from pipeline.static_positions import PositionsError
-from sim import ConfigError, Scene, Simulation, SimulationError, load_scene
 
 
 class UsageError(Exception):
@@ -21,7 +20,9 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see {self.prog} --help)")
 
 
-def _scene(args) -> Scene:
+def _scene(args):
+    from sim import Scene, load_scene
+
     scene = load_scene(args.config) if args.config else Scene()
     if args.seed is not None:
         if args.seed < 0:
@@ -42,6 +43,7 @@ def cmd_demo(args) -> int:
 
 def cmd_deposit(args) -> int:
     from pipeline.deposit import deposit
+    from sim import Simulation
 
     scene = _scene(args)
     print(f"arches deposit: {scene.n_particles} disks in a box {scene.box_width} d wide "
@@ -66,6 +68,7 @@ def cmd_record(args) -> int:
     from pipeline import recording
     from pipeline.experiment import experiment_of_manifest, run_experiment
     from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
+    from sim import Scene
 
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if workers < 1:
@@ -113,8 +116,14 @@ def cmd_record(args) -> int:
     say(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
         f"from seed {experiment.scene.seed}, {workers} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)
-    outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor, scheduler=args.scheduler,
-                              resume=args.resume, report=lambda line: say(line, flush=True))
+    try:
+        outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor,
+                                  scheduler=args.scheduler, resume=args.resume,
+                                  report=lambda line: say(line, flush=True))
+    except KeyboardInterrupt:
+        print(f"arches: interrupted; every completed tap is kept: continue with "
+              f"arches record --resume --out {out}", file=sys.stderr)
+        return 130
     failed = [o for o in outcomes if o.status != "complete"]
     for o in failed:
         print(f"arches: bed {o.bed}: {o.status}", file=sys.stderr)
@@ -165,13 +174,19 @@ def cmd_static(args) -> int:
     from pipeline.static_positions import analyse
 
     path = Path(args.positions)
-    if not args.box_width > 0:
-        raise UsageError(f"--box-width must be positive, got {args.box_width}")
+    if path.is_dir():
+        raise UsageError(f"{path} is a folder, not a CSV or parquet file of positions")
+    if not 0 < args.box_width < math.inf:
+        raise UsageError(f"--box-width must be positive and finite, got {args.box_width}")
     if not 0 <= args.tolerance < 0.5:
         raise UsageError(f"--tolerance must lie in [0, 0.5), got {args.tolerance}")
-    if not args.diameter > 0:
-        raise UsageError(f"--diameter must be positive, got {args.diameter}")
+    if not 0 < args.diameter < math.inf:
+        raise UsageError(f"--diameter must be positive and finite, got {args.diameter}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must not be negative, got {args.seed}")
     out = Path(args.out) if args.out else path.with_name(path.stem + "-static")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out} exists and is not a folder; --out names the folder for tables/")
     if (out / "tables").exists() and not args.force:
         raise UsageError(f"{out / 'tables'} exists; use --force to replace it")
     paths = analyse(path, args.box_width, args.tolerance, args.diameter, args.seed, out, args.criterion)
@@ -187,7 +202,7 @@ def cmd_report(args) -> int:
     folder = Path(args.path)
     if not folder.is_dir():
         raise UsageError(f"{folder} is not a recording folder")
-    paths = make_report(folder)
+    paths = make_report(folder, force=args.force)
     print(f"arches report: {len(paths) - 1} figures in {folder / 'figures'}, summary in {paths[-1]}")
     return 0
 
@@ -207,6 +222,8 @@ def cmd_view(args) -> int:
         raise UsageError(str(exc)) from None
     default = (source / f"{source.name}.rrd") if source.is_dir() else source.with_suffix(".rrd")
     out = Path(args.out) if args.out else default
+    if out.is_dir():
+        raise UsageError(f"{out} is a folder; --out names the .rrd file")
     if out.exists() and not args.force:
         raise UsageError(f"{out} exists; use --force to replace it")
     t0 = time.perf_counter()
@@ -273,7 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--quiet", action="store_true", help="no progress lines")
     record.set_defaults(func=cmd_record)
     replay = sub.add_parser("replay", help="fold a recording's events and check every digest")
-    replay.add_argument("path", help="recording folder or .mcap log")
+    replay.add_argument("path", help="recording folder (tables go to PATH/tables/) or one .mcap log "
+                        "(tables go to LOG/tables/, beside it)")
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.set_defaults(func=cmd_replay)
@@ -287,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.set_defaults(func=cmd_view)
     report = sub.add_parser("report", help="the paper's figures and report.md from a recording's tables")
     report.add_argument("path", help="recording folder (after arches replay)")
+    report.add_argument("--force", action="store_true", help="replace an existing report.md and figures/")
     report.set_defaults(func=cmd_report)
     static = sub.add_parser("static", help="arches of a configuration without history (CSV or parquet of x, y)")
     static.add_argument("positions", help="CSV or parquet file with columns x, y and optionally diameter")
@@ -317,15 +336,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     try:
+        return _run(argv)
+    except KeyboardInterrupt:
+        print("arches: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(argv: list[str] | None) -> int:
+    from pipeline.experiment import ExperimentError
+    from pipeline.log_reader import LogError
+    from pipeline.recording import RecordingError
+    from pipeline.report import ReportError
+    from pipeline.static_positions import PositionsError
+    from sim import ConfigError, SimulationError
+
+    try:
         args = build_parser().parse_args(argv)
         return args.func(args)
     except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError,
             PositionsError, ReportError) as exc:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("arches: interrupted", file=sys.stderr)
-        return 130
+    except OSError as exc:  # after the checks above: what the file system refused
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"arches: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print("arches: error: out of memory (a smaller scene or fewer workers?)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

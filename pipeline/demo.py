@@ -16,6 +16,8 @@ MADE_BY = "arches demo"
 
 def prepare_demo_folder(out: Path) -> None:
     """Replace an earlier demo's folder, never anything else."""
+    if out.exists() and not out.is_dir():
+        raise recording.RecordingError(f"{out} exists and is not a folder; pass another --out")
     if out.exists() and any(out.iterdir()):
         try:
             made_by = recording.read_manifest(out).get("made_by")

@@ -19,6 +19,8 @@ from mcap.stream_reader import StreamReader
 
 from pipeline import log_schema as S
 from pipeline.protobuf import DecodeError
+from sim import ConfigError
+from sim.scene import scene_from_dict
 
 # What a stream cut at an arbitrary byte raises: a short read, a record that runs past the
 # end, a chunk whose compressed bytes stop early, or a CRC that no longer matches.
@@ -89,7 +91,13 @@ class LogReader:
         if not isinstance(run, dict) or run.get("format") != S.FORMAT:
             raise LogError(f"{self.path}: not an arches log (its /run message is not {S.FORMAT})")
         version = run.get("format_version")
-        if not isinstance(version, int) or version > S.FORMAT_VERSION:
+        if isinstance(version, bool) or not isinstance(version, int):
+            raise LogError(f"{self.path}: its /run message gives no integer format_version ({version!r})")
+        if version > S.FORMAT_VERSION:
             raise LogError(f"{self.path}: log format version {version} is newer than this arches reads "
                            f"({S.FORMAT_VERSION}); upgrade arches (program {S.program_version()})")
+        try:  # everything downstream reads the scene: validate it here, once
+            scene_from_dict(run.get("scene"), "its /run message's scene")
+        except ConfigError as exc:
+            raise LogError(f"{self.path}: {exc}") from None
         self.run = run

@@ -24,11 +24,15 @@ from pathlib import Path
 
 from sim import ConfigError, Scene
 from sim.config import from_table
-from sim.scene import scene_from_dict
+from sim.scene import MAX_SEED, scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
 
 PRESETS = ("quick", "figures", "paper", "fast")
 KINDS = ("deposit", "taps", "annealing")
+# A bed's schedule is a list in memory and its taps take seconds each: 10^6 taps is months of
+# one core, so more is a typo (a delta_gamma of 1e-300, say), not an experiment.
+MAX_TAPS = 1_000_000
+MAX_BEDS = 10_000
 
 
 @dataclass(frozen=True)
@@ -71,6 +75,11 @@ def _validate(p: Protocol) -> None:
             raise ConfigError(f"protocol.{name} must be a finite number, got {value!r}")
     if p.beds < 1:
         raise ConfigError(f"protocol.beds must be at least 1, got {p.beds}")
+    if p.beds > MAX_BEDS:
+        raise ConfigError(f"protocol.beds = {p.beds:,} is more than {MAX_BEDS:,}")
+    for g in p.constant_gammas:
+        if not (math.isfinite(g) and g > 0):
+            raise ConfigError(f"protocol.constant_gammas holds {g}: each Gamma must be a positive finite number")
     if p.settle_steps < 1 or p.max_tap_steps < 1:
         raise ConfigError("protocol.settle_steps and protocol.max_tap_steps must be positive")
     if p.frames_every < 0:
@@ -98,6 +107,17 @@ def _validate(p: Protocol) -> None:
         for g in p.constant_gammas:
             if not 0 < g <= p.gamma_max:
                 raise ConfigError(f"protocol.constant_gammas holds {g}: each must lie in (0, gamma_max = {p.gamma_max}]")
+    if p.kind != "deposit" and _taps_per_bed(p) > MAX_TAPS:
+        raise ConfigError(f"protocol asks for more than {MAX_TAPS:,} taps of one bed "
+                          "(check constant_taps, cycles and gamma_max / delta_gamma)")
+
+
+def _taps_per_bed(p: Protocol) -> int:
+    """The most taps any one bed of p runs: its ramps or taps, or one constant run."""
+    if p.kind == "taps":
+        return len(p.constant_gammas) * p.constant_taps
+    ramps = p.cycles * (2 * (p.gamma_max / p.delta_gamma) - 1)  # float: a tiny delta_gamma must not hang
+    return int(min(max(ramps, p.constant_taps if p.constant_gammas else 0), 10 * MAX_TAPS))
 
 
 @dataclass(frozen=True)
@@ -154,6 +174,11 @@ class Experiment:
     scene: Scene
     protocol: Protocol
     name: str = "experiment"
+
+    def __post_init__(self):
+        if self.scene.seed + self.protocol.beds - 1 > MAX_SEED:
+            raise ConfigError(f"the beds' seeds {self.scene.seed} .. {self.scene.seed + self.protocol.beds - 1} "
+                              "do not fit in 0 .. 2^63 - 1")
 
     def to_dict(self) -> dict:
         return {"name": self.name, "scene": self.scene.to_dict(), "protocol": self.protocol.to_dict()}

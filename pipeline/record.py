@@ -136,8 +136,8 @@ def _resume_prefix(task: BedTask):
     writer = LogWriter(tmp, None)
     for topic, ns, data in raw[:ends[-1] + 1]:
         writer.copy(topic, ns, data)
-        if topic == S.CHECKPOINT:
-            writer.end_tap()  # the same chunk boundaries as the original
+        if topic in (S.RUN, S.CHECKPOINT):
+            writer.end_tap()  # the same chunk boundaries as the original: a resumed log is the same bytes
     os.replace(tmp, log)  # from here on the new file is the log; the handle stays valid
     state = {name: last[name] for name, _ in S.CHECKPOINT_ARRAYS}
     return writer, state, int(last["tap"]) + 1

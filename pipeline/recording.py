@@ -19,14 +19,29 @@ def bed_log_name(bed: int) -> str:
 
 
 def prepare(out: Path, force: bool) -> None:
-    """Create the folder; an existing non-empty one is replaced only with force."""
+    """Create the folder; an existing non-empty one is replaced only with force, and only if it
+    is a recording: --force must never delete a folder of the user's that merely has that name."""
     if out.exists() and not out.is_dir():
         raise RecordingError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
+        if not is_recording(out):
+            raise RecordingError(f"{out} holds files that are not an arches recording; "
+                                 "choose another --out (--force replaces recordings only)")
         if not force:
-            raise RecordingError(f"{out} already holds a recording; use --force to replace it")
+            raise RecordingError(f"{out} already holds a recording; continue it with --resume, "
+                                 "or use --force to replace it")
+        if out.resolve() == Path.cwd().resolve():
+            raise RecordingError(f"{out} is the current folder; replace it from outside")
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
+
+
+def is_recording(folder: Path) -> bool:
+    """Whether folder's manifest says arches wrote it."""
+    try:
+        return read_manifest(folder).get("format") == "arches-recording"
+    except RecordingError:
+        return False
 
 
 def write_manifest(out: Path, manifest: dict) -> None:
@@ -39,11 +54,14 @@ def write_manifest(out: Path, manifest: dict) -> None:
 
 def read_manifest(folder: Path) -> dict:
     try:
-        return json.loads((folder / MANIFEST).read_text())
+        manifest = json.loads((folder / MANIFEST).read_text())
     except FileNotFoundError:
         raise RecordingError(f"{folder} is not a recording (no {MANIFEST})") from None
     except (OSError, ValueError) as exc:
         raise RecordingError(f"{folder / MANIFEST} cannot be read: {exc}") from None
+    if not isinstance(manifest, dict):
+        raise RecordingError(f"{folder / MANIFEST} is not an arches manifest (not a JSON object)")
+    return manifest
 
 
 def logs(path: Path) -> list[Path]:

@@ -22,16 +22,37 @@ class ReportError(ValueError):
     """Tables that are missing or cannot make a report (one line)."""
 
 
+# The columns the figures read, per table (pipeline/tables.py defines them all).
+COLUMNS = {"taps": ("run", "bed", "tap", "phase", "branch", "gamma", "phi", "z", "z_support", "arches_per_disk"),
+           "arches": ("run", "bed", "tap", "criterion", "size", "span", "members"),
+           "particles": ("run", "bed", "tap", "x", "y", "arch"),
+           "runs": ("n_particles", "box_width")}
+
+
 def _load(folder: Path) -> dict[str, pd.DataFrame]:
     tables = {}
-    for name in ("taps", "arches", "particles", "runs"):
+    for name, columns in COLUMNS.items():
         path = folder / "tables" / f"{name}.parquet"
         if not path.exists():
             raise ReportError(f"{path} is missing: run `arches replay {folder}` first")
-        tables[name] = pd.read_parquet(path)
-    if tables["taps"].empty:
+        try:
+            tables[name] = pd.read_parquet(path)
+        except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+            raise ReportError(f"{path} cannot be read ({exc}): run `arches replay {folder}` again") from None
+        missing = [c for c in columns if c not in tables[name].columns]
+        if missing:
+            raise ReportError(f"{path} is not an arches {name} table (no column {missing[0]!r})")
+    if tables["taps"].empty or tables["runs"].empty:
         raise ReportError(f"{folder}: the taps table is empty")
+    if (tables["taps"]["branch"] == "deposit").all():
+        raise ReportError(f"{folder} holds deposits only: the figures need taps (record a protocol with taps)")
     return tables
+
+
+def _of_configs(df: pd.DataFrame, configs: pd.DataFrame) -> pd.DataFrame:
+    """The rows of df that belong to one of the saved configurations in configs."""
+    keys = set(zip(configs["run"], configs["bed"], configs["tap"]))
+    return df[np.array([k in keys for k in zip(df["run"], df["bed"], df["tap"])], dtype=bool)]
 
 
 def _by_gamma(df: pd.DataFrame, column: str) -> pd.DataFrame:
@@ -64,8 +85,7 @@ def _configs_at(taps: pd.DataFrame, gamma: float) -> pd.DataFrame:
 def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str) -> tuple[np.ndarray, np.ndarray]:
     """Mean n(s) per configuration (s = 1 counts disks in no arch) and its standard error."""
     keys = set(zip(configs["run"], configs["bed"], configs["tap"]))
-    sub = arches[arches["criterion"] == criterion]
-    sub = sub[[k in keys for k in zip(sub["run"], sub["bed"], sub["tap"])]]
+    sub = _of_configs(arches[arches["criterion"] == criterion], configs)
     counts = np.zeros((len(keys), n + 1))
     index = {k: i for i, k in enumerate(sorted(keys))}
     for (run, bed, tap), group in sub.groupby(["run", "bed", "tap"]):
@@ -78,13 +98,16 @@ def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str)
     return mean, err
 
 
-def make_report(folder: Path) -> list[Path]:
+def make_report(folder: Path, force: bool = False) -> list[Path]:
+    """Write folder/figures/ and folder/report.md; an existing report.md is replaced only with force."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     folder = Path(folder)
+    if (folder / "report.md").exists() and not force:
+        raise ReportError(f"{folder / 'report.md'} exists; use --force to replace it and figures/")
     t = _load(folder)
     taps, arches, particles, runs = t["taps"], t["arches"], t["particles"], t["runs"]
     n = int(runs["n_particles"].iloc[0])
@@ -113,7 +136,8 @@ def make_report(folder: Path) -> list[Path]:
         if not g.empty:
             inset.plot(g.index, g["mean"], style, lw=1, label=branch)
     inset.tick_params(labelsize=6)
-    inset.legend(fontsize=5)
+    if inset.get_lines():  # a recording of constant taps only has neither branch
+        inset.legend(fontsize=5)
     fig.tight_layout()
     paths = [out / "fig3_z_phi.png"]
     fig.savefig(paths[-1], dpi=120)
@@ -156,9 +180,8 @@ def make_report(folder: Path) -> list[Path]:
         bins = np.linspace(0, s_size - 1, 4 * (s_size - 1) * 5 + 1)
         centres = 0.5 * (bins[1:] + bins[:-1])
         for gamma, style in zip(gammas, (":", "--")):
-            keys = set(zip(*(_configs_at(taps, gamma)[c] for c in ("run", "bed", "tap"))))
             sub = arches[(arches["criterion"] == "dynamic") & (arches["size"] == s_size)]
-            spans = sub[[k in keys for k in zip(sub["run"], sub["bed"], sub["tap"])]]["span"]
+            spans = _of_configs(sub, _configs_at(taps, gamma))["span"]
             if len(spans):
                 density, _ = np.histogram(spans, bins=bins, density=True)
                 ax.plot(centres, density, style, label=f"Gamma = {gamma:g}")

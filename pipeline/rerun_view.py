@@ -180,9 +180,19 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
     blueprint = rrb.Blueprint(
         rrb.Horizontal(rrb.Tabs(*views), rrb.TimeSeriesView(origin="/metrics", name="metrics"), column_shares=[3, 2]),
         rrb.TimePanel(timeline="tap"), collapse_panels=True)
+    # Written beside out and renamed at the end: a log that turns out unreadable halfway leaves
+    # no .rrd behind, and an existing out is untouched until the new one is complete.
     out.parent.mkdir(parents=True, exist_ok=True)
-    rec.save(str(out), default_blueprint=blueprint)
-    frames = sum(_write_bed(rr, rec, log, prefix, first, stop, supports) for log, prefix in zip(logs, prefixes))
-    rec.flush()
-    rec.disconnect()
+    partial = out.with_name(out.name + ".partial")
+    partial.open("wb").close()  # a folder that cannot be written fails here, in one line
+    try:
+        rec.save(str(partial), default_blueprint=blueprint)
+        frames = sum(_write_bed(rr, rec, log, prefix, first, stop, supports) for log, prefix in zip(logs, prefixes))
+        rec.flush()
+        rec.disconnect()
+        if taps is not None and frames == 0:
+            raise recording.RecordingError(f"--taps {taps} selects no saved configuration of {source}")
+        partial.replace(out)
+    finally:
+        partial.unlink(missing_ok=True)
     return {"beds": len(logs), "frames": frames, "path": out}

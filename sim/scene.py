@@ -19,6 +19,11 @@ from sim.errors import ConfigError
 # more than this share of the fill region would make the placement loop crawl or never end.
 MAX_FILL_FRACTION = 0.5
 
+# Bounds that keep a typo from reaching the allocator: about 600 bytes per disk (the growth
+# benchmark) puts 10^7 disks at 6 GB; seeds end up in int64 table columns.
+MAX_PARTICLES = 10_000_000
+MAX_SEED = 2**63 - 1
+
 # A contact must be resolved by at least this many steps: at 10 steps per contact the
 # restitution coefficient is still within a few percent (see tests/test_collisions.py);
 # below it the Verlet step stops following the spring at all.
@@ -81,7 +86,7 @@ _NON_NEGATIVE = ("gravity", "mu", "gamma_n", "k_s", "gamma_s", "velocity_std")
 
 
 def _validate(scene: Scene) -> None:
-    for name in _POSITIVE + _NON_NEGATIVE:
+    for name in _POSITIVE + _NON_NEGATIVE + ("tilt_degrees",):
         value = getattr(scene, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"scene.{name} must be a number, got {value!r}")
@@ -104,8 +109,12 @@ def _validate(scene: Scene) -> None:
             raise ConfigError(f"scene.{name} must be an integer, got {value!r}")
     if scene.n_particles <= 0:
         raise ConfigError(f"scene.n_particles must be positive, got {scene.n_particles}")
+    if scene.n_particles > MAX_PARTICLES:
+        raise ConfigError(f"scene.n_particles = {scene.n_particles:,} is more than {MAX_PARTICLES:,} disks")
     if scene.seed < 0:
         raise ConfigError(f"scene.seed must not be negative, got {scene.seed}")
+    if scene.seed > MAX_SEED:
+        raise ConfigError(f"scene.seed must be below 2^63, got {scene.seed}")
     if not -90.0 <= scene.tilt_degrees <= 90.0:
         raise ConfigError(f"scene.tilt_degrees must lie in [-90, 90], got {scene.tilt_degrees}")
     if scene.box_width <= scene.diameter:

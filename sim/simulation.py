@@ -133,6 +133,7 @@ class Simulation:
 
     @property
     def n_rebuilds(self) -> int:
+        """Verlet-list rebuilds since this Simulation was made (a restore's first one included)."""
         return int(self._counters[kernel.REBUILDS])
 
     @property
@@ -240,6 +241,11 @@ class Simulation:
         m = int(self._nbr_start[n])
         touching = self._nbr_touch[:m] != 0
         owner = np.repeat(np.arange(n), np.diff(self._nbr_start))
+        # The pair list is not saved, so a restore rebuilds it: the rebuild flag and count tell
+        # about this Simulation's list, not about the bed, and kept here they would make the log
+        # of a resumed run differ from that of a run never interrupted.
+        counters = self._counters.copy()
+        counters[kernel.NEED_REBUILD], counters[kernel.REBUILDS] = 1, 0
         return {
             "positions": self._pos.copy(), "velocities": self._vel.copy(), "spins": self._omega.copy(),
             "angles": self._angle.copy(), "forces": self._force.copy(), "torques": self._torque.copy(),
@@ -247,7 +253,7 @@ class Simulation:
             "pair_i": owner[touching], "pair_j": self._nbr_j[:m][touching].copy(),
             "pair_zeta": self._nbr_zeta[:m][touching].copy(),
             "wall_zeta": self._wall_zeta.copy(), "wall_touch": self._wall_touch.astype(np.int64),
-            "clock": self._clock.copy(), "counters": self._counters.copy(), "motion": self._motion.copy(),
+            "clock": self._clock.copy(), "counters": counters, "motion": self._motion.copy(),
         }
 
     @classmethod

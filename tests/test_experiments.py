@@ -1,4 +1,5 @@
 """Experiment protocols end to end: branches, kill and resume, executors, bad configs."""
+import json
 import os
 import signal
 import subprocess
@@ -12,6 +13,8 @@ import pytest
 import sim
 from conftest import alive, child_processes
 from pipeline import experiment as E
+from pipeline import log_schema as S
+from pipeline.log_reader import LogError, LogReader
 from pipeline.protocols import Experiment, Protocol, annealing_schedule, load_preset
 from pipeline.replay import replay_log
 
@@ -78,13 +81,19 @@ def test_presets_load_and_schedules_match_the_paper():
 
 
 @pytest.mark.parametrize("protocol,message", [
-    ("constant_gammas = [-1.0]", "each must lie in"),
+    ("constant_gammas = [-1.0]", "each Gamma must be a positive finite number"),
+    ("constant_gammas = [7.0]", "each must lie in (0, gamma_max"),
     ("delta_gamma = 9.0", "is larger than protocol.gamma_max"),
     ("constant_taps = 0", "constant_taps must be at least 1"),
     ("beds = 0", "beds must be at least 1"),
     ("kind = \"shake\"", "protocol.kind must be one of"),
     ("gamma_max = -2.0", "gamma_max must be positive"),
     ("tapz = 3", "unknown key 'tapz'"),
+    ("constant_gammas = [nan]", "each Gamma must be a positive finite number"),
+    ("constant_gammas = [inf]", "each Gamma must be a positive finite number"),
+    ("kind = \"taps\"\nconstant_gammas = [1.0]\nconstant_taps = 10000000000000", "more than 1,000,000 taps"),
+    ("delta_gamma = 1e-300", "more than 1,000,000 taps"),
+    ("beds = 100000000000", "is more than 10,000"),
 ])
 def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     path = tmp_path / "bad.toml"
@@ -104,6 +113,61 @@ def test_unknown_preset_and_bad_flags(tmp_path):
                           (("--resume", "--out", rec), "is not a recording")]:
         out = _cli("record", *args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, (args, out.stderr)
+
+
+def test_seeds_of_every_bed_must_fit_int64():
+    with pytest.raises(sim.ConfigError, match="do not fit in 0 .. 2"):
+        Experiment(SCENE.replace(seed=2**63 - 1), Protocol(beds=2))
+
+
+TINY = "[scene]\nn_particles = 16\nbox_width = 5.0\nfill_height = 20.0\n[protocol]\nkind = \"taps\"\n" \
+       "constant_gammas = [1.0]\nconstant_taps = {taps}\n"
+
+
+def test_force_replaces_recordings_only(tmp_path):
+    config = tmp_path / "tiny.toml"
+    config.write_text(TINY.format(taps=1))
+    mine = tmp_path / "mydata"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "thesis.tex").write_text("years of work")
+    for flags in ((), ("--force",)):
+        out = _cli("record", "--config", str(config), "--out", str(mine), "--workers", "1", "--quiet", *flags)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and "not an arches recording" in out.stderr
+    assert (mine / "thesis.tex").read_text() == "years of work" and (mine / "sub").is_dir()
+    rec = tmp_path / "rec"
+    assert _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet").returncode == 0
+    again = _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet")
+    assert again.returncode == 2 and "continue it with --resume, or use --force" in again.stderr
+    assert _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet",
+                "--force").returncode == 0
+    # What the file system refuses is one line too (status 1), not a traceback.
+    blocked = _cli("record", "--config", str(config), "--out", str(mine / "thesis.tex" / "rec"), "--quiet")
+    assert blocked.returncode == 1 and blocked.stderr.count("\n") == 1 and "Not a directory" in blocked.stderr
+    # A resume never writes over a bed log that is not an MCAP file.
+    manifest = json.loads((rec / "manifest.json").read_text())
+    manifest["beds"][0]["status"] = "pending"
+    (rec / "manifest.json").write_text(json.dumps(manifest))
+    (rec / "bed-000.mcap").write_bytes(b"my own notes, not a log")
+    out = _cli("record", "--resume", "--out", str(rec), "--workers", "1", "--quiet")
+    assert out.returncode == 2 and "is not an MCAP log" in out.stderr
+    assert (rec / "bed-000.mcap").read_bytes() == b"my own notes, not a log"
+
+
+def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
+    config = tmp_path / "tiny.toml"
+    config.write_text(TINY.format(taps=400))
+    out = tmp_path / "rec"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "record", "--config", str(config), "--out",
+                             str(out), "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and _complete_taps(out) < 3 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=300)[1]
+    assert proc.returncode == 130 and err.count("\n") == 1, err
+    assert f"arches record --resume --out {out}" in err
+    assert _complete_taps(out) >= 3
 
 
 def test_workers_and_dask_give_identical_logs(tmp_path):
@@ -126,34 +190,54 @@ def test_workers_and_dask_give_identical_logs(tmp_path):
         assert (runs["dask"] / log).read_bytes() == reference, log
 
 
+def _complete_taps(folder: Path) -> int:
+    """Checkpoints (one per complete tap) in the bed logs of folder, as a resume would find them."""
+    total = 0
+    for log in folder.glob("bed-*.mcap"):
+        try:
+            total += sum(topic == S.CHECKPOINT for topic, _, _ in LogReader(log).raw_messages())
+        except LogError:  # caught before its first chunk reached the file
+            pass
+    return total
+
+
 def test_killed_runs_resume_to_the_uninterrupted_result(tmp_path):
     config = tmp_path / "exp.toml"
-    config.write_text(CONFIG.format(beds=1, cycles=1))
-    t0 = time.perf_counter()
+    config.write_text(CONFIG.format(beds=1, cycles=1).replace("constant_taps = 2", "constant_taps = 30"))
     ref = _cli("record", "--config", str(config), "--out", str(tmp_path / "ref"), "--workers", "1", "--quiet")
-    duration = time.perf_counter() - t0
     assert ref.returncode == 0, ref.stderr
     expected = _replayed(tmp_path / "ref")
     out = tmp_path / "killed"
     rng = np.random.default_rng(5)
     args = ["--out", str(out), "--workers", "1", "--quiet"]
     first = True
-    kills = 0
+    prefixes = []  # complete taps in the logs at each kill
     for _ in range(6):
         cmd = [sys.executable, "-m", "pipeline.cli", "record"] + (["--config", str(config)] if first else ["--resume"]) + args
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         first = False
-        # Each resumed run has less left to do; kill early enough that most runs are cut.
-        time.sleep(rng.uniform(0.2, 0.5) * duration)
+        # Kill once the run has got further than the last one (python and numba take longer
+        # to start than this whole experiment takes to run: a kill timed from the start would
+        # land before the first tap every time and test no resume at all), at a random moment
+        # of the taps that follow.
+        before = prefixes[-1] if prefixes else 0
+        deadline = time.monotonic() + 300
+        while proc.poll() is None and _complete_taps(out) <= before and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(rng.uniform(0.0, 0.2))
         if proc.poll() is not None:
             break
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=600)
-        kills += 1
+        prefixes.append(_complete_taps(out))
     done = _cli("record", "--resume", *args)
     assert done.returncode == 0, done.stderr
-    assert kills >= 2
+    assert len(prefixes) >= 2 and prefixes[0] >= 1, prefixes  # resumed from cut logs, more than once
     assert _replayed(out) == expected
+    # More than the tables: the resumed logs are the uninterrupted run's, byte for byte (the
+    # same messages, checkpoints included, in the same chunks).
+    for log in sorted((tmp_path / "ref").glob("bed-*.mcap")):
+        assert (out / log.name).read_bytes() == log.read_bytes(), log.name
 
 
 def test_killing_the_coordinator_stops_its_workers(tmp_path):

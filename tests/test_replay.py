@@ -90,6 +90,42 @@ def test_foreign_files_are_refused_clearly(tmp_path):
         LogReader(tmp_path / "missing.mcap")
 
 
+def _with_run(source: Path, target: Path, edit) -> Path:
+    """A copy of an arches log whose /run message is edited (a crafted or damaged log)."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(source, "rb") as f, open(target, "wb") as g:
+        writer = Writer(g)
+        writer.start()
+        schemas, channels = {}, {}
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[schema.id])
+            data = message.data
+            if channel.topic == S.RUN:
+                run = json.loads(data)
+                edit(run)
+                data = json.dumps(run).encode()
+            writer.add_message(channels[channel.id], message.log_time, data, message.publish_time)
+        writer.finish()
+    return target
+
+
+def test_a_run_message_without_a_valid_scene_or_version_is_one_line(tmp_path):
+    log = DATA / "small-64" / "bed-000.mcap"
+    for edit, message in [(lambda run: run.pop("scene"), "scene must be a table"),
+                          (lambda run: run["scene"].update(n_particles=-3), "n_particles must be positive"),
+                          (lambda run: run.update(format_version="1"), "gives no integer format_version")]:
+        crafted = _with_run(log, tmp_path / "crafted.mcap", edit)
+        with pytest.raises(LogError, match=message) as info:
+            replay_log(crafted)
+        assert "\n" not in str(info.value)
+
+
 def test_unsettled_tap_is_flagged_and_the_run_goes_on(tmp_path):
     protocol = Protocol(kind="deposit", max_tap_steps=5_000)  # far too few steps to settle a deposit
     saved = record_bed(SMALL, tmp_path / "bed.mcap", gammas=(1.0,), protocol=protocol)

@@ -26,3 +26,30 @@ def test_report_on_the_committed_log_makes_every_figure(tmp_path):
         assert path.stat().st_size > 5_000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"figures/{name}" in (folder / "report.md").read_text()
     assert "Gamma 1 (3 configurations)" in (folder / "report.md").read_text()
+
+
+def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):
+    import pandas as pd
+
+    folder = tmp_path / "small-64"
+    shutil.copytree(DATA, folder)
+    assert _cli("replay", str(folder)).returncode == 0
+    assert _cli("report", str(folder)).returncode == 0
+    (folder / "report.md").write_text("my notes")
+    again = _cli("report", str(folder))
+    assert again.returncode == 2 and "use --force" in again.stderr and (folder / "report.md").read_text() == "my notes"
+    # No arch of two to four disks at all (a small or loose bed): Fig. 6 has no spans to bin.
+    arches = folder / "tables" / "arches.parquet"
+    table = pd.read_parquet(arches)
+    table[~table["size"].isin([2, 3, 4])].to_parquet(arches)
+    out = _cli("report", str(folder), "--force")
+    assert out.returncode == 0, out.stderr
+    assert (folder / "figures" / "fig6_spans.png").stat().st_size > 5_000
+    arches.write_bytes(b"PAR1 cut short")
+    out = _cli("report", str(folder), "--force")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "cannot be read" in out.stderr
+    assert _cli("replay", str(folder)).returncode == 0  # the tables back, then cut down to the deposits
+    taps = pd.read_parquet(folder / "tables" / "taps.parquet")
+    taps[taps["branch"] == "deposit"].to_parquet(folder / "tables" / "taps.parquet")
+    out = _cli("report", str(folder), "--force")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "holds deposits only" in out.stderr

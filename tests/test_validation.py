@@ -26,6 +26,9 @@ BAD = {
     "not a number": ('[scene]\ngamma_n = "high"\n', "gamma_n must be a number"),
     "tilt out of range": ("[scene]\ntilt_degrees = 120\n", "tilt_degrees must lie in"),
     "not toml": ("[scene\nmu = 0.3\n", "is not valid TOML"),
+    "seed beyond int64": ("[scene]\nseed = 100000000000000000000\n", "seed must be below 2^63"),
+    "absurd disk count": ("[scene]\nn_particles = 1000000000000\nfill_height = 1e300\n", "is more than 10,000,000"),
+    "tilt not a number": ('[scene]\ntilt_degrees = "x"\n', "tilt_degrees must be a number"),
 }
 
 

@@ -83,8 +83,14 @@ def test_missing_or_foreign_input_is_one_line(tmp_path):
     (tmp_path / "x.mcap").write_bytes(b"not mcap at all")
     out = _cli("view", str(tmp_path / "x.mcap"))
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "not an MCAP file" in out.stderr
+    assert list(tmp_path.glob("x.rrd*")) == []  # nothing half-written, so a rerun needs no --force
     out = _cli("view", str(DATA), "--taps", "5:2", "--out", str(tmp_path / "a.rrd"))
     assert out.returncode == 2 and "selects no tap" in out.stderr
+    out = _cli("view", str(DATA), "--taps", "100:200", "--out", str(tmp_path / "b.rrd"))
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "selects no saved configuration" in out.stderr
+    assert list(tmp_path.glob("b.rrd*")) == []
+    out = _cli("view", str(DATA), "--out", str(tmp_path), "--force")
+    assert out.returncode == 2 and "is a folder" in out.stderr
 
 
 def test_frames_every_k_steps_play_as_an_animation(tmp_path):
