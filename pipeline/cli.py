@@ -7,8 +7,16 @@ is the same one line as a Ctrl-C later.
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import shlex
 import sys
+
+
+# What the file system says when it refuses a path the user chose (a missing file is checked,
+# with its own message, before anything runs).
+REFUSALS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.ENOTDIR,
+            errno.EISDIR, errno.EEXIST, errno.ENAMETOOLONG}
 
 
 class UsageError(Exception):
@@ -121,8 +129,10 @@ def cmd_record(args) -> int:
                                   scheduler=args.scheduler, resume=args.resume,
                                   report=lambda line: say(line, flush=True))
     except KeyboardInterrupt:
+        caveat = ("; beds already running on the Dask cluster go on until their tap limit: wait for "
+                  "them or restart its workers first") if args.executor == "dask" else ""
         print(f"arches: interrupted; every completed tap is kept: continue with "
-              f"arches record --resume --out {out}", file=sys.stderr)
+              f"arches record --resume --out {shlex.quote(str(out))}{caveat}", file=sys.stderr)
         return 130
     failed = [o for o in outcomes if o.status != "complete"]
     for o in failed:
@@ -357,9 +367,11 @@ def _run(argv: list[str] | None) -> int:
             PositionsError, ReportError) as exc:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # after the checks above: what the file system refused
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"arches: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except OSError as exc:
+        if exc.filename is None or exc.errno not in REFUSALS:
+            raise  # not a path the user gave being refused: a bug, whose traceback is wanted
+        where = exc.filename if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
+        print(f"arches: error: {where}: {exc.strerror}", file=sys.stderr)
         return 1
     except MemoryError:
         print("arches: error: out of memory (a smaller scene or fewer workers?)", file=sys.stderr)

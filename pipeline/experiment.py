@@ -121,6 +121,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
             finish(run_bed(task, on_tap=lambda entry: poll()))
     else:
         pool = _pool(executor, workers, scheduler)
+        interrupted = False
         try:
             pending, running = list(todo), {}
             while pending or running:
@@ -138,8 +139,11 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                     running.pop(future)
                     finish(future.result())
                 poll()
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
-            _close(pool)
+            _close(pool, wait=not interrupted)
     for t in tasks:
         t.progress_path.unlink(missing_ok=True)
         t.log_path.with_suffix(".resume.mcap").unlink(missing_ok=True)  # left by a kill mid-copy
@@ -196,7 +200,10 @@ def _pool(executor: str, workers: int, scheduler: str | None):
             raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'") from None
         if not scheduler:
             raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
-        return _DaskPool(Client(scheduler))
+        try:
+            return _DaskPool(Client(scheduler))
+        except OSError as exc:  # dask's connection timeout
+            raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
 
 
@@ -213,5 +220,12 @@ class _DaskPool:
         self.client.close()
 
 
-def _close(pool) -> None:
+def _close(pool, wait: bool = True) -> None:
+    """Shut the pool down; without wait (Ctrl-C) end the local workers now: their logs are cut
+    at tap boundaries, like those of a killed run, and a resume continues them."""
+    if not wait and isinstance(pool, ProcessPoolExecutor):
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        return
     pool.shutdown()

@@ -8,6 +8,7 @@ does not decode all raise LogError with one line.
 from __future__ import annotations
 
 import json
+import math
 import struct
 from pathlib import Path
 from typing import Iterator
@@ -19,8 +20,6 @@ from mcap.stream_reader import StreamReader
 
 from pipeline import log_schema as S
 from pipeline.protobuf import DecodeError
-from sim import ConfigError
-from sim.scene import scene_from_dict
 
 # What a stream cut at an arbitrary byte raises: a short read, a record that runs past the
 # end, a chunk whose compressed bytes stop early, or a CRC that no longer matches.
@@ -96,8 +95,16 @@ class LogReader:
         if version > S.FORMAT_VERSION:
             raise LogError(f"{self.path}: log format version {version} is newer than this arches reads "
                            f"({S.FORMAT_VERSION}); upgrade arches (program {S.program_version()})")
-        try:  # everything downstream reads the scene: validate it here, once
-            scene_from_dict(run.get("scene"), "its /run message's scene")
-        except ConfigError as exc:
-            raise LogError(f"{self.path}: {exc}") from None
+        # Everything downstream reads the scene. Its shape is checked here, not today's rules
+        # for a new scene: a log recorded under older rules must stay readable.
+        scene = run.get("scene")
+        if not isinstance(scene, dict):
+            raise LogError(f"{self.path}: its /run message holds no scene table")
+        n = scene.get("n_particles")
+        if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
+            raise LogError(f"{self.path}: its /run message's scene.n_particles must be a positive integer, got {n!r}")
+        for key in ("box_width", "diameter"):
+            value = scene.get(key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
+                raise LogError(f"{self.path}: its /run message's scene.{key} must be a positive number, got {value!r}")
         self.run = run

@@ -33,6 +33,7 @@ KINDS = ("deposit", "taps", "annealing")
 # one core, so more is a typo (a delta_gamma of 1e-300, say), not an experiment.
 MAX_TAPS = 1_000_000
 MAX_BEDS = 10_000
+MAX_COUNT = 10**12  # any protocol integer (steps included): far beyond use, well inside int64
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,8 @@ def _validate(p: Protocol) -> None:
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"protocol.{name} must be an integer, got {value!r}")
+        if value > MAX_COUNT:  # before any arithmetic: TOML integers have no size limit in Python
+            raise ConfigError(f"protocol.{name} is too large (at most {MAX_COUNT:,})")
     for name in ("delta_gamma", "gamma_max", "settle_ke", "omega"):
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

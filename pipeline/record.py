@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from dataclasses import dataclass, field
@@ -174,6 +175,9 @@ def watch_coordinator(poll_seconds: float = 1.0) -> None:
                 if _BUSY[0] == 0 and _coordinator_gone():
                     os._exit(0)
 
+    # Ctrl-C in a terminal reaches every process of the group: the coordinator alone handles
+    # it (it ends its workers), so that no worker prints a KeyboardInterrupt traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=watch, name="arches-coordinator-watch", daemon=True).start()
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 import shutil
 from pathlib import Path
 
@@ -24,24 +25,20 @@ def prepare(out: Path, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise RecordingError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
-        if not is_recording(out):
+        if not (out / MANIFEST).exists():
             raise RecordingError(f"{out} holds files that are not an arches recording; "
                                  "choose another --out (--force replaces recordings only)")
+        manifest = read_manifest(out)  # one that cannot be read says why
+        if manifest.get("format") != "arches-recording":
+            raise RecordingError(f"{out / MANIFEST} is not an arches manifest; choose another --out")
         if not force:
-            raise RecordingError(f"{out} already holds a recording; continue it with --resume, "
-                                 "or use --force to replace it")
-        if out.resolve() == Path.cwd().resolve():
-            raise RecordingError(f"{out} is the current folder; replace it from outside")
+            resume = ("" if manifest.get("status") == "complete" else
+                      f"continue it with arches record --resume --out {shlex.quote(str(out))}, or ")
+            raise RecordingError(f"{out} already holds a recording; {resume}use --force to replace it")
+        if Path.cwd().resolve().is_relative_to(out.resolve()):
+            raise RecordingError(f"{out} holds the current folder; replace it from outside")
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
-
-
-def is_recording(folder: Path) -> bool:
-    """Whether folder's manifest says arches wrote it."""
-    try:
-        return read_manifest(folder).get("format") == "arches-recording"
-    except RecordingError:
-        return False
 
 
 def write_manifest(out: Path, manifest: dict) -> None:

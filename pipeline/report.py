@@ -42,8 +42,9 @@ def _load(folder: Path) -> dict[str, pd.DataFrame]:
         missing = [c for c in columns if c not in tables[name].columns]
         if missing:
             raise ReportError(f"{path} is not an arches {name} table (no column {missing[0]!r})")
-    if tables["taps"].empty or tables["runs"].empty:
-        raise ReportError(f"{folder}: the taps table is empty")
+    for name in ("taps", "runs"):
+        if tables[name].empty:
+            raise ReportError(f"{folder}: the {name} table is empty")
     if (tables["taps"]["branch"] == "deposit").all():
         raise ReportError(f"{folder} holds deposits only: the figures need taps (record a protocol with taps)")
     return tables
@@ -99,15 +100,16 @@ def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str)
 
 
 def make_report(folder: Path, force: bool = False) -> list[Path]:
-    """Write folder/figures/ and folder/report.md; an existing report.md is replaced only with force."""
+    """Write folder/figures/ and folder/report.md; existing ones are replaced only with force."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     folder = Path(folder)
-    if (folder / "report.md").exists() and not force:
-        raise ReportError(f"{folder / 'report.md'} exists; use --force to replace it and figures/")
+    for made in (folder / "report.md", folder / "figures"):
+        if made.exists() and not force:
+            raise ReportError(f"{made} exists; use --force to replace report.md and figures/")
     t = _load(folder)
     taps, arches, particles, runs = t["taps"], t["arches"], t["particles"], t["runs"]
     n = int(runs["n_particles"].iloc[0])

@@ -91,7 +91,9 @@ def test_presets_load_and_schedules_match_the_paper():
     ("tapz = 3", "unknown key 'tapz'"),
     ("constant_gammas = [nan]", "each Gamma must be a positive finite number"),
     ("constant_gammas = [inf]", "each Gamma must be a positive finite number"),
-    ("kind = \"taps\"\nconstant_gammas = [1.0]\nconstant_taps = 10000000000000", "more than 1,000,000 taps"),
+    ("kind = \"taps\"\nconstant_gammas = [1.0]\nconstant_taps = 100000000000", "more than 1,000,000 taps"),
+    ("cycles = 1" + "0" * 400, "protocol.cycles is too large"),
+    ("max_tap_steps = 10000000000000000000000000000000", "is too large"),
     ("delta_gamma = 1e-300", "more than 1,000,000 taps"),
     ("beds = 100000000000", "is more than 10,000"),
 ])
@@ -137,7 +139,8 @@ def test_force_replaces_recordings_only(tmp_path):
     rec = tmp_path / "rec"
     assert _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet").returncode == 0
     again = _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet")
-    assert again.returncode == 2 and "continue it with --resume, or use --force" in again.stderr
+    # Complete, so there is nothing to resume: the message offers --force only.
+    assert again.returncode == 2 and "holds a recording; use --force to replace it" in again.stderr
     assert _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet",
                 "--force").returncode == 0
     # What the file system refuses is one line too (status 1), not a traceback.
@@ -157,17 +160,22 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
     config = tmp_path / "tiny.toml"
     config.write_text(TINY.format(taps=400))
     out = tmp_path / "rec"
+    # Two workers, one busy and one idle, and the signal to the whole process group, as a
+    # terminal sends Ctrl-C: before, each worker printed its own KeyboardInterrupt traceback.
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "record", "--config", str(config), "--out",
-                             str(out), "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                             str(out), "--workers", "2", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 300
     while proc.poll() is None and _complete_taps(out) < 3 and time.monotonic() < deadline:
         time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
-    err = proc.communicate(timeout=300)[1]
+    workers = child_processes(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)
+    err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and err.count("\n") == 1, err
     assert f"arches record --resume --out {out}" in err
+    assert workers and not [pid for pid in workers if alive(pid)]  # ended with the coordinator
     assert _complete_taps(out) >= 3
+    assert _cli("record", "--resume", "--out", str(out), "--workers", "2", "--quiet").returncode == 0
 
 
 def test_workers_and_dask_give_identical_logs(tmp_path):
@@ -193,7 +201,7 @@ def test_workers_and_dask_give_identical_logs(tmp_path):
 def _complete_taps(folder: Path) -> int:
     """Checkpoints (one per complete tap) in the bed logs of folder, as a resume would find them."""
     total = 0
-    for log in folder.glob("bed-*.mcap"):
+    for log in folder.glob("bed-[0-9][0-9][0-9].mcap"):  # not a resume's bed-NNN.resume.mcap copy
         try:
             total += sum(topic == S.CHECKPOINT for topic, _, _ in LogReader(log).raw_messages())
         except LogError:  # caught before its first chunk reached the file

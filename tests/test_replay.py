@@ -117,8 +117,9 @@ def _with_run(source: Path, target: Path, edit) -> Path:
 
 def test_a_run_message_without_a_valid_scene_or_version_is_one_line(tmp_path):
     log = DATA / "small-64" / "bed-000.mcap"
-    for edit, message in [(lambda run: run.pop("scene"), "scene must be a table"),
-                          (lambda run: run["scene"].update(n_particles=-3), "n_particles must be positive"),
+    for edit, message in [(lambda run: run.pop("scene"), "holds no scene table"),
+                          (lambda run: run["scene"].update(n_particles=-3), "n_particles must be a positive integer"),
+                          (lambda run: run["scene"].update(box_width="wide"), "box_width must be a positive number"),
                           (lambda run: run.update(format_version="1"), "gives no integer format_version")]:
         crafted = _with_run(log, tmp_path / "crafted.mcap", edit)
         with pytest.raises(LogError, match=message) as info:
