@@ -28,15 +28,22 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see {self.prog} --help)")
 
 
+def _seed(text: str) -> int:
+    """argparse type of every --seed: a non-negative integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {value}")
+    return value
+
+
 def _scene(args):
     from sim import Scene, load_scene
 
     scene = load_scene(args.config) if args.config else Scene()
-    if args.seed is not None:
-        if args.seed < 0:
-            raise UsageError(f"--seed must not be negative, got {args.seed}")
-        scene = scene.replace(seed=args.seed)
-    return scene
+    return scene.replace(seed=args.seed) if args.seed is not None else scene
 
 
 def cmd_demo(args) -> int:
@@ -107,8 +114,6 @@ def cmd_record(args) -> int:
                 kind="taps", constant_gammas=(args.gamma,), constant_taps=args.taps,
                 frames_every=experiment.protocol.frames_every), experiment.name)
         if args.seed is not None:
-            if args.seed < 0:
-                raise UsageError(f"--seed must not be negative, got {args.seed}")
             experiment = Experiment(experiment.scene.replace(seed=args.seed), experiment.protocol, experiment.name)
         if args.frames_every:
             if args.frames_every < 0:
@@ -192,8 +197,6 @@ def cmd_static(args) -> int:
         raise UsageError(f"--tolerance must lie in [0, 0.5), got {args.tolerance}")
     if not 0 < args.diameter < math.inf:
         raise UsageError(f"--diameter must be positive and finite, got {args.diameter}")
-    if args.seed < 0:
-        raise UsageError(f"--seed must not be negative, got {args.seed}")
     out = Path(args.out) if args.out else path.with_name(path.stem + "-static")
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out} exists and is not a folder; --out names the folder for tables/")
@@ -279,14 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
     dep = sub.add_parser("deposit", help="deposit one bed (no log) and print what it measured")
     dep.add_argument("--config", help="scene TOML file (default: the paper's reference scene)")
-    dep.add_argument("--seed", type=int, help="random seed (overrides the scene's)")
+    dep.add_argument("--seed", type=_seed, help="random seed (overrides the scene's)")
     dep.add_argument("--quiet", action="store_true", help="no progress lines")
     dep.set_defaults(func=cmd_deposit)
     record = sub.add_parser("record", help="run an experiment (deposit, taps, annealing), logging every event")
     record.add_argument("--preset", help="quick, figures, paper or fast (see README)")
     record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
     record.add_argument("--out", help="recording folder (default: recordings/NAME)")
-    record.add_argument("--seed", type=int, help="seed of the first bed (overrides the scene's)")
+    record.add_argument("--seed", type=_seed, help="seed of the first bed (overrides the scene's)")
     record.add_argument("--taps", type=int, help="instead of the protocol: the deposit, then this many taps")
     record.add_argument("--gamma", type=float, default=1.0, help="Gamma = A w^2 of those taps, in g (default 1)")
     record.add_argument("--workers", type=int, help="beds run in this many processes (default: all cores)")
@@ -325,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     static.add_argument("--diameter", type=float, default=1.0, help="disk diameter when there is no column (1)")
     static.add_argument("--criterion", choices=["random", "lowest"], default="random",
                         help="supports written to the particles table (the arches table has both)")
-    static.add_argument("--seed", type=int, default=0, help="seed of the random criterion")
+    static.add_argument("--seed", type=_seed, default=0, help="seed of the random criterion")
     static.add_argument("--out", help="folder for tables/ (default: POSITIONS-static next to the file)")
     static.add_argument("--force", action="store_true", help="replace existing tables")
     static.set_defaults(func=cmd_static)

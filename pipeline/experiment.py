@@ -19,6 +19,7 @@ from typing import Callable
 
 from pipeline import recording
 from pipeline.beds import bed_tasks
+from pipeline.log_reader import may_be_log
 from pipeline.projection import eta_seconds
 from pipeline.protocols import Experiment
 from pipeline.record import BedOutcome, BedTask, run_bed, watch_coordinator
@@ -74,7 +75,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     if resume:
         old = {b["bed"]: b for b in recording.read_manifest(folder).get("beds", [])}
         for t in tasks:  # a resume starts a bed whose log it cannot read afresh: never a foreign file
-            if t.log_path.is_file() and not _may_be_log(t.log_path):
+            if t.log_path.is_file() and not may_be_log(t.log_path):
                 raise ExperimentError(f"{t.log_path} is not an MCAP log; move it away before resuming")
     manifest["beds"] = [manifest_entry(t) for t in tasks]
     for entry in manifest["beds"]:
@@ -151,14 +152,6 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     manifest["status"] = "complete" if not failed else "failed"
     recording.write_manifest(folder, manifest)
     return [outcomes[b] for b in sorted(outcomes)]
-
-
-def _may_be_log(path: Path) -> bool:
-    """Whether path starts as an MCAP file does (or is a log cut before its magic was written)."""
-    magic = b"\x89MCAP0\r\n"
-    with open(path, "rb") as f:
-        head = f.read(len(magic))
-    return head == magic[:len(head)]
 
 
 def _order(tasks: list[BedTask]) -> list[BedTask]:

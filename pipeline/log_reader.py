@@ -30,6 +30,16 @@ class LogError(ValueError):
     """A log that cannot be read; the message is one line that names the file."""
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def may_be_log(path: Path) -> bool:
+    """Whether the file starts as an MCAP file does (or is one cut before its magic was whole)."""
+    with open(path, "rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+    return head == MCAP_MAGIC[:len(head)]
+
+
 class LogReader:
     """Messages of one log in file order, decoded: (topic, log_time, value)."""
 
@@ -40,7 +50,7 @@ class LogReader:
         if not self.path.is_file():
             raise LogError(f"{self.path}: no such log file")
         with open(self.path, "rb") as f:
-            if f.read(8) != b"\x89MCAP0\r\n":
+            if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                 raise LogError(f"{self.path}: not an MCAP file")
         first = next(self.messages(), None)
         if first is None or first[0] != S.RUN:

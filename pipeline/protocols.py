@@ -92,8 +92,8 @@ def _validate(p: Protocol) -> None:
     if p.kind == "taps":
         if p.constant_taps < 1:
             raise ConfigError(f"protocol.constant_taps must be at least 1, got {p.constant_taps}")
-        if not p.constant_gammas or any(g <= 0 for g in p.constant_gammas):
-            raise ConfigError("protocol.constant_gammas must hold at least one Gamma, each positive")
+        if not p.constant_gammas:
+            raise ConfigError("protocol.constant_gammas must hold at least one Gamma")
     if p.kind == "annealing":
         if p.delta_gamma <= 0:
             raise ConfigError(f"protocol.delta_gamma must be positive, got {p.delta_gamma}")
@@ -108,7 +108,7 @@ def _validate(p: Protocol) -> None:
             raise ConfigError(f"protocol.constant_taps must be at least 1 when constant_gammas are given, "
                               f"got {p.constant_taps}")
         for g in p.constant_gammas:
-            if not 0 < g <= p.gamma_max:
+            if g > p.gamma_max:  # (positive and finite: checked above)
                 raise ConfigError(f"protocol.constant_gammas holds {g}: each must lie in (0, gamma_max = {p.gamma_max}]")
     if p.kind != "deposit" and _taps_per_bed(p) > MAX_TAPS:
         raise ConfigError(f"protocol asks for more than {MAX_TAPS:,} taps of one bed "

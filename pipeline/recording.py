@@ -9,6 +9,7 @@ from pathlib import Path
 from pipeline.log_schema import program_version
 
 MANIFEST = "manifest.json"
+FORMAT = "arches-recording"  # what a manifest says first: only such folders are replaced
 
 
 class RecordingError(ValueError):
@@ -29,7 +30,7 @@ def prepare(out: Path, force: bool) -> None:
             raise RecordingError(f"{out} holds files that are not an arches recording; "
                                  "choose another --out (--force replaces recordings only)")
         manifest = read_manifest(out)  # one that cannot be read says why
-        if manifest.get("format") != "arches-recording":
+        if manifest.get("format") != FORMAT:
             raise RecordingError(f"{out / MANIFEST} is not an arches manifest; choose another --out")
         if not force:
             resume = ("" if manifest.get("status") == "complete" else
@@ -43,7 +44,7 @@ def prepare(out: Path, force: bool) -> None:
 
 def write_manifest(out: Path, manifest: dict) -> None:
     """Write the manifest atomically (a kill never leaves half a manifest)."""
-    manifest = {"format": "arches-recording", "version": 1, "program_version": program_version(), **manifest}
+    manifest = {"format": FORMAT, "version": 1, "program_version": program_version(), **manifest}
     tmp = out / (MANIFEST + ".tmp")
     tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     tmp.replace(out / MANIFEST)

@@ -50,9 +50,13 @@ def _load(folder: Path) -> dict[str, pd.DataFrame]:
     return tables
 
 
-def _of_configs(df: pd.DataFrame, configs: pd.DataFrame) -> pd.DataFrame:
-    """The rows of df that belong to one of the saved configurations in configs."""
-    keys = set(zip(configs["run"], configs["bed"], configs["tap"]))
+def _keys(configs: pd.DataFrame) -> set:
+    """The saved configurations of a taps selection, as (run, bed, tap)."""
+    return set(zip(configs["run"], configs["bed"], configs["tap"]))
+
+
+def _of_configs(df: pd.DataFrame, keys: set) -> pd.DataFrame:
+    """The rows of df that belong to one of the saved configurations `keys`."""
     return df[np.array([k in keys for k in zip(df["run"], df["bed"], df["tap"])], dtype=bool)]
 
 
@@ -85,8 +89,8 @@ def _configs_at(taps: pd.DataFrame, gamma: float) -> pd.DataFrame:
 
 def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str) -> tuple[np.ndarray, np.ndarray]:
     """Mean n(s) per configuration (s = 1 counts disks in no arch) and its standard error."""
-    keys = set(zip(configs["run"], configs["bed"], configs["tap"]))
-    sub = _of_configs(arches[arches["criterion"] == criterion], configs)
+    keys = _keys(configs)
+    sub = _of_configs(arches[arches["criterion"] == criterion], keys)
     counts = np.zeros((len(keys), n + 1))
     index = {k: i for i, k in enumerate(sorted(keys))}
     for (run, bed, tap), group in sub.groupby(["run", "bed", "tap"]):
@@ -183,7 +187,7 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
         centres = 0.5 * (bins[1:] + bins[:-1])
         for gamma, style in zip(gammas, (":", "--")):
             sub = arches[(arches["criterion"] == "dynamic") & (arches["size"] == s_size)]
-            spans = _of_configs(sub, _configs_at(taps, gamma))["span"]
+            spans = _of_configs(sub, _keys(_configs_at(taps, gamma)))["span"]
             if len(spans):
                 density, _ = np.histogram(spans, bins=bins, density=True)
                 ax.plot(centres, density, style, label=f"Gamma = {gamma:g}")

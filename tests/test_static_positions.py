@@ -66,7 +66,7 @@ def test_missing_file_and_bad_flags(tmp_path):
     positions.write_text("x,y\n1.0,0.5\n2.1,0.5\n")
     for flags, message in [(("--box-width", "1e309"), "--box-width must be positive and finite"),
                            (("--box-width", "5", "--diameter", "inf"), "--diameter must be positive and finite"),
-                           (("--box-width", "5", "--seed", "-1"), "--seed must not be negative"),
+                           (("--box-width", "5", "--seed", "-1"), "argument --seed: must not be negative"),
                            (("--box-width", "5", "--out", str(positions)), "is not a folder")]:
         out = _cli(str(positions), *flags)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, (flags, out.stderr)

@@ -70,7 +70,7 @@ def test_cli_reports_bad_config_in_one_line(tmp_path, name):
 def test_cli_missing_file_and_bad_flags(tmp_path):
     for args, expected in [(("deposit", "--config", str(tmp_path / "none.toml")), "cannot read"),
                            (("deposit", "--seed", "x"), "invalid int value"),
-                           (("deposit", "--seed", "-3"), "--seed must not be negative"),
+                           (("deposit", "--seed", "-3"), "argument --seed: must not be negative"),
                            (("frobnicate",), "invalid choice"),
                            (("bench", "--compare", str(tmp_path)), "is not an arches checkout")]:
         out = _arches(*args)
