@@ -18,6 +18,14 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   one copy side by side; at the largest size it is also timed as bands cut from the relaxed
   stack and laid side by side, a bed one copy tall that is not a tiling, which tells whether
   the repetition itself changes the cost.
+- Force-loop probe: compute_forces alone, evaluated again and again on frozen beds (nothing
+  advances, so every evaluation does the same work): the reference bed; PROBE_DEPOSITS copies of
+  it one after another in memory (its pattern of contacts, the memory of a large bed); as many
+  other deposits of the reference scene one after another (work per disk and memory alike, a
+  pattern that does not repeat); the large dense beds. It tells a cost of size from a cost of
+  pattern: the processor's branch predictor learns the sequence of contact tests of a bed that
+  repeats it, as a settled 512-disk bed does step after step, and cannot hold that of a large
+  bed, which does not repeat within the predictor's reach.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
   process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
   so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
@@ -40,7 +48,9 @@ import numpy as np
 
 from pipeline.deposit import deposit
 from sim import Scene, Simulation, max_stable_dt
+from sim.jit import kernel
 from sim.simulation import SETTLE_KE
+from sim.step import compute_forces
 from tracker.events import UNDEFINED
 
 SIZES = ((1, 1), (2, 2), (4, 4), (8, 8))  # (copies side by side, copies stacked): 512 .. 32,768
@@ -60,6 +70,9 @@ RELAX_MAX_TIME = 60.0  # sqrt(d/g)
 RESETTLE_STEPS = 2000
 CHUNK = 500  # steps between draining the recorded events, so that they do not pile up
 SPAWN = multiprocessing.get_context("spawn")  # a fresh interpreter: its peak RSS is its own
+PROBE_DEPOSITS = 32  # distinct reference beds (the seeds after the reference's): 16 gave 97% of the cost of 47
+PROBE_DISK_EVALUATIONS = 4_000_000  # per probe row and round
+PROBE_ROUNDS = 5
 
 
 def bench_growth(quick: bool = False) -> None:
@@ -77,6 +90,8 @@ def bench_growth(quick: bool = False) -> None:
         dense = sorted(set(sizes) | set(one_tall), key=lambda s: -s[0] * s[1])  # largest first: balanced
         with SPAWN.Pool(2) as pool:  # preparation, not timed: both cores
             prepared = dict(zip(dense, pool.starmap(_write_dense_bed, [(tmp, bed.positions, *s) for s in dense])))
+            seeds = range(Scene().seed + 1, Scene().seed + 1 + PROBE_DEPOSITS)
+            others = pool.map(_deposited, seeds)
         paths = {size: path for size, (path, _) in prepared.items()}
         jobs = [{"kind": "falling", "size": size, "order": "as placed"} for size in sizes]
         jobs += [{"kind": "dense", "size": size, "path": paths[size], "order": "as placed",
@@ -91,12 +106,14 @@ def bench_growth(quick: bool = False) -> None:
                       "order": "as placed", "layout": "bands", "relaxed": relaxed}]
         baseline_kib = _baseline_kib()
         results = _measure(jobs, rounds)
+        probes = _probe_rows(bed.checkpoint(), others, largest, paths, None if quick else banded)
     _print_method(rounds)
     _print_growth(results, sizes, baseline_kib)
     _print_conditions(results, sizes)
     if not quick:
         _print_one_tall(results, sizes, baseline_kib)
         _print_orders(results, largest)
+    _print_probe(_probe(probes), seeds)
 
 
 # -- beds --
@@ -264,7 +281,85 @@ class _Baseline:
         return {}
 
 
-# -- processes: one bed each, so that each reports its own peak memory --
+def _deposited(seed: int) -> dict:
+    """The checkpoint of the reference scene deposited from the random start of seed."""
+    sim = Simulation.random(Scene(), seed=seed, events=True)
+    deposit(sim)
+    return sim.checkpoint()
+
+
+# -- the force loop on frozen beds: how much of its cost is the branch predictor's memory --
+
+@kernel
+def _evaluate_forces(times, pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
+                     nbr_zeta, nbr_touch, p, box_y, box_v, n_touch):
+    """compute_forces `times` times on a frozen state: without advance nothing changes, so every
+    evaluation does the same work on the same pattern of contacts and gaps."""
+    error = np.zeros(4)
+    events = np.zeros((1, 4), np.int64)
+    for _ in range(times):
+        compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_zeta,
+                       nbr_touch, p, box_y, box_v, vel, box_v, False, False, 0, events, 0, error, n_touch,
+                       True, True, True, False)
+
+
+def _frozen(scene: Scene, state: dict) -> Simulation:
+    sim = Simulation.from_checkpoint(scene, state, events=True)
+    sim.run(1)  # builds the pair list
+    sim.take_events()
+    return sim
+
+
+def _one_after_another(sims: list[Simulation]) -> tuple:
+    """compute_forces' arguments for beds laid one after another in memory (disk k of bed b is
+    disk b * n + k, each bed with its own pairs), so that one evaluation goes through them in
+    turn, as the same box holding them all; one bed's arguments are its own arrays."""
+    n = sims[0].scene.n_particles
+    used = [s._nbr_start[n] for s in sims]
+    first = np.cumsum([0] + used[:-1])
+    start = np.concatenate([s._nbr_start[:n] + f for s, f in zip(sims, first)] + [[sum(used)]])
+    pairs = [np.concatenate([getattr(s, name)[:m] + (b * n if name == "_nbr_j" else 0)
+                             for b, (s, m) in enumerate(zip(sims, used))])
+             for name in ("_nbr_j", "_nbr_zeta", "_nbr_touch")]
+    disks = [np.concatenate([getattr(s, name) for s in sims])
+             for name in ("_pos", "_vel", "_omega", "_force", "_torque", "_wall_zeta", "_wall_touch")]
+    return (*disks, start, *pairs, sims[0]._p, sims[0].box_height, sims[0].box_velocity,
+            np.concatenate([s._n_touch for s in sims]))
+
+
+def _probe_rows(reference: dict, others: list[dict], largest, paths: dict, banded: str | None) -> list:
+    """(label, force-loop arguments, disks, contacts per disk, listed pairs per disk) per probe row."""
+    ref = _frozen(Scene(), reference)
+    distinct = [_frozen(Scene(), state) for state in others]
+    rows = [("the reference bed", [ref]), (f"{len(distinct)} copies of it, one after another", [ref] * len(distinct)),
+            (f"{len(distinct)} other deposits of the reference scene, one after another", distinct)]
+    big = [(f"{largest[0]} x {largest[1]} stack", largest, paths[largest])]
+    if banded is not None:
+        size = (largest[0] * largest[1], 1)
+        big += [(f"{size[0]} identical copies side by side", size, paths[size]),
+                (f"bands of the {largest[0]} x {largest[1]} stack side by side", size, banded)]
+    rows += [(label, [_frozen(_scene(*size), dict(np.load(path)))]) for label, size, path in big]
+    out = []
+    for label, sims in rows:
+        n = sum(s.scene.n_particles for s in sims)
+        contacts = sum(len(s.contacts()) for s in sims)
+        pairs = sum(int(s._nbr_start[s.scene.n_particles]) for s in sims)
+        out.append((label, _one_after_another(sims), n, 2 * contacts / n, pairs / n))
+    return out
+
+
+def _probe(rows: list) -> list:
+    """Each row with its ns per disk per evaluation: CPU time, best of PROBE_ROUNDS interleaved rounds."""
+    best = [float("inf")] * len(rows)
+    for _ in range(PROBE_ROUNDS):
+        for r, (_, args, n, *_) in enumerate(rows):
+            times = max(1, PROBE_DISK_EVALUATIONS // n)
+            _evaluate_forces(1, *args)  # compiles once; warms the caches
+            t0 = time.process_time()
+            _evaluate_forces(times, *args)
+            best[r] = min(best[r], 1e9 * (time.process_time() - t0) / (times * n))
+    return [(label, ns, z, pairs) for (label, _, _, z, pairs), ns in zip(rows, best)]
+
 
 def _peak_kib() -> int:
     """This process's peak RSS in KiB (VmHWM). Not ru_maxrss: Linux carries the parent's peak
@@ -418,6 +513,21 @@ def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
     print()
 
 
+def _print_probe(probed: list, seeds: range) -> None:
+    print(f"The force loop alone (sim.step.compute_forces, forces of the state as it is, nothing advanced) "
+          f"evaluated again and again on frozen beds: ns per disk per evaluation in CPU time, the best of "
+          f"{PROBE_ROUNDS} interleaved rounds of {PROBE_DISK_EVALUATIONS / 1e6:.0f} million disk-evaluations. "
+          f"Beds one after another are laid out in memory as one bed (disk k of bed b is disk b * 512 + k), so "
+          f"one evaluation goes through them in turn; the other deposits are the reference scene from seeds "
+          f"{seeds.start}-{seeds.stop - 1}, and the large beds are the dense beds above.")
+    print()
+    print("| beds | ns per disk | contacts per disk | listed pairs per disk |")
+    print("|---|---|---|---|")
+    for label, ns, z, pairs in probed:
+        print(f"| {label} | {ns:.1f} | {z:.2f} | {pairs:.2f} |")
+    print()
+
+
 def _print_orders(results: list[dict], largest: tuple[int, int]) -> None:
     cell = Scene().diameter + Scene().skin
     rows = (("as placed (column by column) and as the tiling leaves them", "as placed", "as placed"),
@@ -432,3 +542,4 @@ def _print_orders(results: list[dict], largest: tuple[int, int]) -> None:
     for label, falling, dense in rows:
         f, d = _find(results, "falling", largest, falling), _find(results, "dense", largest, dense)
         print(f"| {label} | {_ns(f):.1f} | {_ns(d):.1f} | {d['peak_kib'] / 1024:.1f} |")
+    print()
