@@ -25,7 +25,8 @@ wider and taller (kx copies side by side, ky on top of each other), same paramet
   pattern that does not repeat); the large dense beds. It tells a cost of size from a cost of
   pattern: the processor's branch predictor learns the sequence of contact tests of a bed that
   repeats it, as a settled 512-disk bed does step after step, and cannot hold that of a large
-  bed, which does not repeat within the predictor's reach.
+  bed, which does not repeat within the predictor's reach. Each row is timed with both pair
+  loops, the nested one that small beds run and the flat ones of large beds.
 - Memory: each bed runs in its own spawned process and reports its own peak RSS (VmHWM); a
   process that only imports the simulator and runs a 512-disk bed for 10 steps is the baseline,
   so the interpreter, numpy and the compiled kernels are not counted per disk. The table's peak
@@ -39,6 +40,7 @@ every bed once, so drifts of the machine hit all sizes alike.
 """
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import tempfile
 import time
@@ -50,7 +52,7 @@ from pipeline.deposit import deposit
 from sim import Scene, Simulation, max_stable_dt
 from sim.jit import kernel
 from sim.simulation import SETTLE_KE
-from sim.step import compute_forces
+from sim.step import FLAT_PAIRS_FROM, compute_forces, compute_forces_flat
 from tracker.events import UNDEFINED
 
 SIZES = ((1, 1), (2, 2), (4, 4), (8, 8))  # (copies side by side, copies stacked): 512 .. 32,768
@@ -290,17 +292,28 @@ def _deposited(seed: int) -> dict:
 
 # -- the force loop on frozen beds: how much of its cost is the branch predictor's memory --
 
-@kernel
-def _evaluate_forces(times, pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
-                     nbr_zeta, nbr_touch, p, box_y, box_v, n_touch):
-    """compute_forces `times` times on a frozen state: without advance nothing changes, so every
-    evaluation does the same work on the same pattern of contacts and gaps."""
-    error = np.zeros(4)
-    events = np.zeros((1, 4), np.int64)
-    for _ in range(times):
-        compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_zeta,
-                       nbr_touch, p, box_y, box_v, vel, box_v, False, False, 0, events, 0, error, n_touch,
-                       True, True, True, False)
+@functools.cache
+def _evaluator(flat: bool):
+    """A kernel that runs compute_forces (flat: compute_forces_flat) `times` times on a frozen
+    state: without advance nothing changes, so every evaluation does the same work on the same
+    pattern of contacts and gaps."""
+
+    @kernel
+    def evaluate(times, pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
+                 nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v, n_touch):
+        error = np.zeros(4)
+        events = np.zeros((1, 4), np.int64)
+        for _ in range(times):
+            if flat:
+                compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
+                                    nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v, vel, box_v,
+                                    False, False, 0, events, 0, error, n_touch, True, True, True, False)
+            else:
+                compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
+                               nbr_zeta, nbr_touch, p, box_y, box_v, vel, box_v, False, False, 0, events, 0,
+                               error, n_touch, True, True, True, False)
+
+    return evaluate
 
 
 def _frozen(scene: Scene, state: dict) -> Simulation:
@@ -323,8 +336,9 @@ def _one_after_another(sims: list[Simulation]) -> tuple:
              for name in ("_nbr_j", "_nbr_zeta", "_nbr_touch")]
     disks = [np.concatenate([getattr(s, name) for s in sims])
              for name in ("_pos", "_vel", "_omega", "_force", "_torque", "_wall_zeta", "_wall_touch")]
-    return (*disks, start, *pairs, sims[0]._p, sims[0].box_height, sims[0].box_velocity,
-            np.concatenate([s._n_touch for s in sims]))
+    pair_i = np.repeat(np.arange(n * len(sims)), np.diff(start))
+    return (*disks, start, *pairs, pair_i, np.zeros_like(pair_i), np.zeros((n * len(sims), 3)),
+            sims[0]._p, sims[0].box_height, sims[0].box_velocity, np.concatenate([s._n_touch for s in sims]))
 
 
 def _probe_rows(reference: dict, others: list[dict], largest, paths: dict, banded: str | None) -> list:
@@ -349,16 +363,19 @@ def _probe_rows(reference: dict, others: list[dict], largest, paths: dict, bande
 
 
 def _probe(rows: list) -> list:
-    """Each row with its ns per disk per evaluation: CPU time, best of PROBE_ROUNDS interleaved rounds."""
-    best = [float("inf")] * len(rows)
+    """Each row with its ns per disk per evaluation, nested and flat pair loops: CPU time, best of
+    PROBE_ROUNDS interleaved rounds."""
+    best = [[float("inf")] * 2 for _ in rows]
     for _ in range(PROBE_ROUNDS):
         for r, (_, args, n, *_) in enumerate(rows):
             times = max(1, PROBE_DISK_EVALUATIONS // n)
-            _evaluate_forces(1, *args)  # compiles once; warms the caches
-            t0 = time.process_time()
-            _evaluate_forces(times, *args)
-            best[r] = min(best[r], 1e9 * (time.process_time() - t0) / (times * n))
-    return [(label, ns, z, pairs) for (label, _, _, z, pairs), ns in zip(rows, best)]
+            for v, flat in enumerate((False, True)):
+                evaluate = _evaluator(flat)
+                evaluate(1, *args)  # compiles once; warms the caches
+                t0 = time.process_time()
+                evaluate(times, *args)
+                best[r][v] = min(best[r][v], 1e9 * (time.process_time() - t0) / (times * n))
+    return [(label, *ns, z, pairs) for (label, _, _, z, pairs), ns in zip(rows, best)]
 
 
 def _peak_kib() -> int:
@@ -514,17 +531,20 @@ def _print_one_tall(results: list[dict], sizes, baseline_kib: int) -> None:
 
 
 def _print_probe(probed: list, seeds: range) -> None:
-    print(f"The force loop alone (sim.step.compute_forces, forces of the state as it is, nothing advanced) "
+    print(f"The force loop alone (forces of the state as it is, nothing advanced) "
           f"evaluated again and again on frozen beds: ns per disk per evaluation in CPU time, the best of "
           f"{PROBE_ROUNDS} interleaved rounds of {PROBE_DISK_EVALUATIONS / 1e6:.0f} million disk-evaluations. "
           f"Beds one after another are laid out in memory as one bed (disk k of bed b is disk b * 512 + k), so "
           f"one evaluation goes through them in turn; the other deposits are the reference scene from seeds "
-          f"{seeds.start}-{seeds.stop - 1}, and the large beds are the dense beds above.")
+          f"{seeds.start}-{seeds.stop - 1}, and the large beds are the dense beds above. Nested: "
+          f"sim.step.compute_forces, a loop over each disk's pairs; flat: compute_forces_flat, two loops over "
+          f"the whole list, which beds of {FLAT_PAIRS_FROM:,} disks or more run (the tables above). Both give "
+          f"the same forces bit for bit.")
     print()
-    print("| beds | ns per disk | contacts per disk | listed pairs per disk |")
-    print("|---|---|---|---|")
-    for label, ns, z, pairs in probed:
-        print(f"| {label} | {ns:.1f} | {z:.2f} | {pairs:.2f} |")
+    print("| beds | ns per disk, nested pair loop | flat pair loops | contacts per disk | listed pairs per disk |")
+    print("|---|---|---|---|---|")
+    for label, nested, flat, z, pairs in probed:
+        print(f"| {label} | {nested:.1f} | {flat:.1f} | {z:.2f} | {pairs:.2f} |")
     print()
 
 

@@ -313,7 +313,7 @@ class Simulation:
                 self._ref_pos, self._full_start, self._full_j, self._n_left, self._n_right,
                 self._p, self._motion, self._clock, self._counters, settle,
                 self._events, self._sup_events, left, self._error, self._n_touch,
-                self._vel_pred)
+                self._vel_pred, self._pair_i, self._touching, self._acc)
             left -= done
             if n_ev or n_sup:
                 self._deliver(EventBatch(contact_batch(self._events[:n_ev].copy()),
@@ -332,7 +332,8 @@ class Simulation:
         s = self.scene
         return kernel.Features(friction=s.mu > 0.0, rotation=s.rotation,
                                supports=self.track_supports, events=self.record_events,
-                               predict=s.dashpot_velocity == "predicted")
+                               predict=s.dashpot_velocity == "predicted",
+                               flat=s.n_particles >= kernel.FLAT_PAIRS_FROM)
 
     def _deliver(self, batch: EventBatch) -> None:
         if self._sink is not None:
@@ -362,6 +363,12 @@ class Simulation:
         self._scr_touch = np.zeros(capacity, np.uint8)
         self._full_start = np.zeros(n + 1, np.int64)
         self._full_j = np.zeros(2 * capacity, np.int64)
+        # For compute_forces_flat: its kernel fills pair_i whenever it builds the list, which
+        # it does first after an allocation or a restore (a Simulation's variant is fixed by
+        # its size, so the list is never built by one variant and used by the other).
+        self._pair_i = np.zeros(capacity, np.int64)
+        self._touching = np.zeros(capacity, np.int64)
+        self._acc = np.zeros((n, 3))
 
     def _error_message(self, status: int) -> str:
         step, i, j, value = self._error

@@ -7,14 +7,18 @@ second half kick, the safety checks, then the support protocol and the settle co
 Contact open/close events are written, when asked, into a preallocated int64 buffer of
 (step, kind, i, j) rows (tracker.events.CONTACT_EVENT), only on the rare steps where a contact
 changes. The kernel is compiled per Features (kernel_for): a scene without friction, rotation,
-support tracking or events runs code that has none of it.
+support tracking or events runs code that has none of it. The pair forces come from one of two
+loops that give the same numbers bit for bit: compute_forces goes disk by disk through each
+one's pairs, compute_forces_flat through the whole list twice without a branch on which pairs
+touch; the first is faster while the processor's branch predictor has learnt which pairs touch,
+which it can for a small settled bed, the second beyond that (FLAT_PAIRS_FROM disks).
 """
 import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from sim.jit import helper, kernel
+from sim.jit import helper, inlined, kernel
 
 from sim.box import box_height, box_is_moving
 from sim.forces import contact_force
@@ -23,6 +27,14 @@ from sim.params import DT, G_X, G_Y, INERTIA, MASS, MAX_OVERLAP, RADIUS, SKIN, W
 from sim.supports import full_rows, update_supports
 from tracker.events import CLOSE, OPEN
 
+# Beds from this many disks run compute_forces_flat (Features.flat). In a smaller bed the
+# branch predictor learns which listed pairs touch, since a settled bed tests the same pairs
+# with the same outcomes step after step, and the nested loop is faster; a larger bed's
+# pattern is beyond it. On this project's machine (Sapphire Rapids), with the growth
+# benchmark's force-loop probe (pipeline/bench_growth.py) run ad hoc on 4 and 8 beds: 4
+# different 512-disk beds one after another cost per disk what one bed does, 8 cost 1.4 times
+# as much; its 32 cost 1.3 times as much in the nested loop as in the flat ones.
+FLAT_PAIRS_FROM = 4096
 # Kernel return codes; the Python driver turns the error ones into SimulationError messages.
 DONE, EVENTS_FULL, GROW_PAIRS, SETTLED, ERR_OVERLAP, ERR_NONFINITE = range(6)
 # Slots of the int64 counters array.
@@ -52,6 +64,113 @@ def _wall_geometry(w, x, y, box_y, width, radius):
     return radius - (width - x), -1.0, 0.0
 
 
+@inlined
+def _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k, dx, dy, r2, vxi, vyi, wi,
+                advance, record, step, events, n_ev, error, friction, rotation, predict):
+    """Force on i (fx, fy) and tangential force f_t of listed pair k = (i, j), which touches
+    (r2 < d^2): Eqs. (2)-(5) along its normal; with advance its spring integrates one step and a
+    pair that was not touching opens. Returns (status, event count, fx, fy, f_t)."""
+    radius = p[RADIUS]
+    r = math.sqrt(r2)
+    overlap = 2.0 * radius - r
+    if overlap > p[MAX_OVERLAP]:
+        error[0], error[1], error[2], error[3] = step, i, j, overlap
+        return ERR_OVERLAP, n_ev, 0.0, 0.0, 0.0
+    nx = dx / r
+    ny = dy / r
+    vrx = vxi - vel[j, 0]
+    vry = vyi - vel[j, 1]
+    if predict:
+        v_n = (vel_n[i, 0] - vel_n[j, 0]) * nx + (vel_n[i, 1] - vel_n[j, 1]) * ny
+    else:
+        v_n = vrx * nx + vry * ny
+    v_t = 0.0
+    if friction:
+        v_t = -vrx * ny + vry * nx
+        if rotation:
+            v_t -= radius * (wi + omega[j])
+    zeta = nbr_zeta[k]
+    if advance and nbr_touch[k] == 0:
+        nbr_touch[k] = 1
+        zeta = 0.0
+        if record:
+            n_ev = _emit(events, n_ev, step, OPEN, i, j)
+    f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
+    if advance and friction:
+        nbr_zeta[k] = zeta
+    return DONE, n_ev, f_n * nx - f_t * ny, f_n * ny + f_t * nx, f_t
+
+
+@inlined
+def _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev):
+    """Listed pair k = (i, j) touched at the previous step and no longer does: it closes."""
+    nbr_touch[k] = 0
+    nbr_zeta[k] = 0.0
+    if record:
+        n_ev = _emit(events, n_ev, step, CLOSE, i, j)
+    return n_ev
+
+
+@inlined
+def _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta, wall_touch, p, box_y, box_v,
+                 box_v_n, advance, record, step, events, n_ev, error, n_touch, friction, rotation, count,
+                 predict):
+    """Disk i's wall forces added to its sums (fxi, fyi, ti); returns (status, event count, fxi, fyi, ti)."""
+    radius = p[RADIUS]
+    width = p[WIDTH]
+    # Most disks are far from every wall and were not touching one: skip the three walls.
+    if (radius - (yi - box_y) > 0.0 or radius - xi > 0.0 or radius - (width - xi) > 0.0
+            or (advance and wall_touch[i, 0] | wall_touch[i, 1] | wall_touch[i, 2] != 0)):
+        for w in range(WALLS):
+            overlap, nx, ny = _wall_geometry(w, xi, yi, box_y, width, radius)
+            if overlap > 0.0:
+                if overlap > p[MAX_OVERLAP]:
+                    error[0], error[1], error[2], error[3] = step, i, -1 - w, overlap
+                    return ERR_OVERLAP, n_ev, fxi, fyi, ti
+                vrx = vxi
+                vry = vyi - box_v
+                if predict:
+                    v_n = vel_n[i, 0] * nx + (vel_n[i, 1] - box_v_n) * ny
+                else:
+                    v_n = vrx * nx + vry * ny
+                v_t = -vrx * ny + vry * nx - radius * wi if friction else 0.0
+                zeta = wall_zeta[i, w]
+                if advance and wall_touch[i, w] == 0:
+                    wall_touch[i, w] = 1
+                    zeta = 0.0
+                    if record:
+                        n_ev = _emit(events, n_ev, step, OPEN, i, -1 - w)
+                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
+                if advance and friction:
+                    wall_zeta[i, w] = zeta
+                fxi += f_n * nx - f_t * ny
+                fyi += f_n * ny + f_t * nx
+                if rotation:
+                    ti -= radius * f_t
+                if count:
+                    n_touch[i] += 1
+            elif advance and wall_touch[i, w] != 0:
+                wall_touch[i, w] = 0
+                wall_zeta[i, w] = 0.0
+                if record:
+                    n_ev = _emit(events, n_ev, step, CLOSE, i, -1 - w)
+    return DONE, n_ev, fxi, fyi, ti
+
+
+@inlined
+def _gravity_only(force, torque, n_touch, p, rotation, count):
+    """Every disk's force set to its weight, torques and contact counts to zero."""
+    gx = p[G_X] * p[MASS]
+    gy = p[G_Y] * p[MASS]
+    for i in range(force.shape[0]):
+        force[i, 0] = gx
+        force[i, 1] = gy
+        if rotation:
+            torque[i] = 0.0
+        if count:
+            n_touch[i] = 0
+
+
 @helper
 def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                    nbr_start, nbr_j, nbr_zeta, nbr_touch, p, box_y, box_v, vel_n, box_v_n,
@@ -71,17 +190,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
     radius = p[RADIUS]
     diam = 2.0 * radius
     d2 = diam * diam
-    max_ov = p[MAX_OVERLAP]
-    gx = p[G_X] * p[MASS]
-    gy = p[G_Y] * p[MASS]
-    width = p[WIDTH]
-    for i in range(n):
-        force[i, 0] = gx
-        force[i, 1] = gy
-        if rotation:
-            torque[i] = 0.0
-        if count:
-            n_touch[i] = 0
+    _gravity_only(force, torque, n_touch, p, rotation, count)
     for i in range(np.uint64(n)):
         xi = pos[i, 0]
         yi = pos[i, 1]
@@ -99,35 +208,11 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
             dy = yi - pos[j, 1]
             r2 = dx * dx + dy * dy
             if r2 < d2:
-                r = math.sqrt(r2)
-                overlap = diam - r
-                if overlap > max_ov:
-                    error[0], error[1], error[2], error[3] = step, i, j, overlap
-                    return ERR_OVERLAP, n_ev
-                nx = dx / r
-                ny = dy / r
-                vrx = vxi - vel[j, 0]
-                vry = vyi - vel[j, 1]
-                if predict:
-                    v_n = (vel_n[i, 0] - vel_n[j, 0]) * nx + (vel_n[i, 1] - vel_n[j, 1]) * ny
-                else:
-                    v_n = vrx * nx + vry * ny
-                v_t = 0.0
-                if friction:
-                    v_t = -vrx * ny + vry * nx
-                    if rotation:
-                        v_t -= radius * (wi + omega[j])
-                zeta = nbr_zeta[k]
-                if advance and nbr_touch[k] == 0:
-                    nbr_touch[k] = 1
-                    zeta = 0.0
-                    if record:
-                        n_ev = _emit(events, n_ev, step, OPEN, i, j)
-                f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
-                if advance and friction:
-                    nbr_zeta[k] = zeta
-                fx = f_n * nx - f_t * ny
-                fy = f_n * ny + f_t * nx
+                status, n_ev, fx, fy, f_t = _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
+                                                        dx, dy, r2, vxi, vyi, wi, advance, record, step,
+                                                        events, n_ev, error, friction, rotation, predict)
+                if status != DONE:
+                    return status, n_ev
                 fxi += fx
                 fyi += fy
                 force[j, 0] -= fx
@@ -139,46 +224,85 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                     n_touch[i] += 1
                     n_touch[j] += 1
             elif advance and nbr_touch[k] != 0:
-                nbr_touch[k] = 0
-                nbr_zeta[k] = 0.0
-                if record:
-                    n_ev = _emit(events, n_ev, step, CLOSE, i, j)
-        # Most disks are far from every wall and were not touching one: skip the three walls.
-        if (radius - (yi - box_y) > 0.0 or radius - xi > 0.0 or radius - (width - xi) > 0.0
-                or (advance and wall_touch[i, 0] | wall_touch[i, 1] | wall_touch[i, 2] != 0)):
-            for w in range(WALLS):
-                overlap, nx, ny = _wall_geometry(w, xi, yi, box_y, width, radius)
-                if overlap > 0.0:
-                    if overlap > max_ov:
-                        error[0], error[1], error[2], error[3] = step, i, -1 - w, overlap
-                        return ERR_OVERLAP, n_ev
-                    vrx = vxi
-                    vry = vyi - box_v
-                    if predict:
-                        v_n = vel_n[i, 0] * nx + (vel_n[i, 1] - box_v_n) * ny
-                    else:
-                        v_n = vrx * nx + vry * ny
-                    v_t = -vrx * ny + vry * nx - radius * wi if friction else 0.0
-                    zeta = wall_zeta[i, w]
-                    if advance and wall_touch[i, w] == 0:
-                        wall_touch[i, w] = 1
-                        zeta = 0.0
-                        if record:
-                            n_ev = _emit(events, n_ev, step, OPEN, i, -1 - w)
-                    f_n, f_t, zeta = contact_force(overlap, v_n, v_t, zeta, p, advance, friction)
-                    if advance and friction:
-                        wall_zeta[i, w] = zeta
-                    fxi += f_n * nx - f_t * ny
-                    fyi += f_n * ny + f_t * nx
-                    if rotation:
-                        ti -= radius * f_t
-                    if count:
-                        n_touch[i] += 1
-                elif advance and wall_touch[i, w] != 0:
-                    wall_touch[i, w] = 0
-                    wall_zeta[i, w] = 0.0
-                    if record:
-                        n_ev = _emit(events, n_ev, step, CLOSE, i, -1 - w)
+                n_ev = _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev)
+        status, n_ev, fxi, fyi, ti = _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta,
+                                                  wall_touch, p, box_y, box_v, box_v_n, advance, record,
+                                                  step, events, n_ev, error, n_touch, friction, rotation,
+                                                  count, predict)
+        if status != DONE:
+            return status, n_ev
+        force[i, 0] += fxi
+        force[i, 1] += fyi
+        if rotation:
+            torque[i] += ti
+    return DONE, n_ev
+
+
+@helper
+def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                        nbr_start, nbr_j, nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v,
+                        vel_n, box_v_n, advance, record, step, events, n_ev, error, n_touch,
+                        friction, rotation, count, predict):
+    """compute_forces with the pairs in two flat loops over the list, for beds too large for
+    the branch predictor to learn which listed pairs touch (FLAT_PAIRS_FROM): the first gathers
+    into `touching`, without a branch, the pairs that touch or touched at the previous step;
+    the second goes through those. pair_i holds each listed pair's i. A disk's forces sum in
+    acc in the nested loop's order, so both give the same numbers bit for bit; only the order
+    of the events within a step differs (walls after all pairs)."""
+    n = pos.shape[0]
+    radius = p[RADIUS]
+    diam = 2.0 * radius
+    d2 = diam * diam
+    _gravity_only(force, torque, n_touch, p, rotation, count)
+    m = 0
+    for k in range(np.uint64(nbr_start[n])):
+        i = np.uint64(pair_i[k])
+        j = np.uint64(nbr_j[k])
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        touching[m] = k
+        if advance:
+            m += (dx * dx + dy * dy < d2) | (nbr_touch[k] != 0)
+        else:
+            m += dx * dx + dy * dy < d2
+    for i in range(np.uint64(n)):
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        acc[i, 2] = 0.0
+    for c in range(np.uint64(m)):
+        k = np.uint64(touching[c])
+        i = np.uint64(pair_i[k])
+        j = np.uint64(nbr_j[k])
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        r2 = dx * dx + dy * dy
+        if r2 < d2:
+            status, n_ev, fx, fy, f_t = _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
+                                                    dx, dy, r2, vel[i, 0], vel[i, 1],
+                                                    omega[i] if rotation else 0.0, advance, record, step,
+                                                    events, n_ev, error, friction, rotation, predict)
+            if status != DONE:
+                return status, n_ev
+            acc[i, 0] += fx
+            acc[i, 1] += fy
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            if rotation:
+                acc[i, 2] -= radius * f_t
+                torque[j] -= radius * f_t
+            if count:
+                n_touch[i] += 1
+                n_touch[j] += 1
+        else:
+            n_ev = _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev)
+    for i in range(np.uint64(n)):
+        status, n_ev, fxi, fyi, ti = _wall_forces(i, pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1],
+                                                  omega[i] if rotation else 0.0, acc[i, 0], acc[i, 1],
+                                                  acc[i, 2], vel_n, wall_zeta, wall_touch, p, box_y, box_v,
+                                                  box_v_n, advance, record, step, events, n_ev, error,
+                                                  n_touch, friction, rotation, count, predict)
+        if status != DONE:
+            return status, n_ev
         force[i, 0] += fxi
         force[i, 1] += fyi
         if rotation:
@@ -197,19 +321,20 @@ class Features:
     supports: bool = True  # the support protocol and the settle count
     events: bool = False  # contact and support events written to the buffers
     predict: bool = True  # normal dashpots see the velocity predicted at the step, not the half step
+    flat: bool = False  # pair forces in flat loops over the list (compute_forces_flat), for large beds
 
 
 @functools.cache
 def kernel_for(features: Features):
     """The run_steps kernel compiled for these features (one cached variant each)."""
     friction, rotation = features.friction, features.rotation
-    track, record, predict = features.supports, features.events, features.predict
+    track, record, predict, flat = features.supports, features.events, features.predict, features.flat
 
     @kernel
     def run_steps(pos, vel, angle, omega, force, torque, wall_zeta, wall_touch,
                   nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta, scr_touch,
                   ref_pos, full_start, full_j, n_left, n_right, p, motion, clock, counters, settle,
-                  events, sup_events, n_steps, error, n_touch, vel_pred):
+                  events, sup_events, n_steps, error, n_touch, vel_pred, pair_i, touching, acc):
         """Advance up to n_steps steps; returns (status, steps done, contact events, support events).
 
         With supports, the support protocol runs after every step (sim.supports). With
@@ -247,16 +372,27 @@ def kernel_for(features: Features):
                 ref_pos[:, :] = pos
                 if track:
                     full_rows(n, nbr_start, nbr_j, full_start, full_j)
+                if flat:
+                    for i in range(np.uint64(n)):
+                        for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
+                            pair_i[k] = i
                 counters[NEED_REBUILD] = 0
                 counters[REBUILDS] += 1
             if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
                            or n_sup + 2 * n > sup_events.shape[0]):
                 return EVENTS_FULL, s, n_ev, n_sup
             if counters[FORCES_VALID] == 0:
-                compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
-                               nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
-                               vel, clock[BOX_V], False, False, counters[STEP], events, n_ev, error,
-                               n_touch, friction, rotation, track, False)
+                if flat:
+                    compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                                        nbr_start, nbr_j, nbr_zeta, nbr_touch, pair_i, touching, acc, p,
+                                        clock[BOX_Y], clock[BOX_V], vel, clock[BOX_V], False, False,
+                                        counters[STEP], events, n_ev, error, n_touch,
+                                        friction, rotation, track, False)
+                else:
+                    compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                                   nbr_start, nbr_j, nbr_zeta, nbr_touch, p, clock[BOX_Y], clock[BOX_V],
+                                   vel, clock[BOX_V], False, False, counters[STEP], events, n_ev, error,
+                                   n_touch, friction, rotation, track, False)
                 counters[FORCES_VALID] = 1
             moved2 = 0.0
             for i in range(np.uint64(n)):
@@ -285,11 +421,18 @@ def kernel_for(features: Features):
             # gamma_n dt / 2: -7% of e_n at dt = 1e-4). The prediction halves that dashpot's
             # stability limit, which the tangential dashpots, whose fastest mode is about three
             # times faster, could not afford (sim.scene.max_stable_dt).
-            status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
-                                          nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
-                                          clock[BOX_Y], box_v_half, vel_pred, clock[BOX_V], True, record,
-                                          step, events, n_ev, error, n_touch,
-                                          friction, rotation, track, predict)
+            if flat:
+                status, n_ev = compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                                                   nbr_start, nbr_j, nbr_zeta, nbr_touch, pair_i, touching,
+                                                   acc, p, clock[BOX_Y], box_v_half, vel_pred, clock[BOX_V],
+                                                   True, record, step, events, n_ev, error, n_touch,
+                                                   friction, rotation, track, predict)
+            else:
+                status, n_ev = compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
+                                              nbr_start, nbr_j, nbr_zeta, nbr_touch, p,
+                                              clock[BOX_Y], box_v_half, vel_pred, clock[BOX_V], True, record,
+                                              step, events, n_ev, error, n_touch,
+                                              friction, rotation, track, predict)
             counters[STEP] = step
             if status != DONE:
                 return status, s + 1, n_ev, n_sup

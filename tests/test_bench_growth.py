@@ -1,5 +1,6 @@
-"""The growth benchmark's force-loop probe evaluates beds laid one after another in memory as
-each bed on its own: otherwise its rows would time different work."""
+"""Both pair loops of the force computation, on beds laid one after another in memory as the
+growth benchmark's probe lays them: each bed gets the forces it gets alone, bit for bit,
+whichever loop runs (the probe's rows would otherwise time different work)."""
 import numpy as np
 
 import sim
@@ -15,17 +16,22 @@ def _landed(seed: int) -> sim.Simulation:
     return bed
 
 
-def test_beds_one_after_another_get_the_forces_each_gets_alone():
+def test_beds_one_after_another_get_the_forces_each_gets_alone_in_both_loops():
     beds = [_landed(1), _landed(2)]
-    together = bench_growth._one_after_another(beds)
-    bench_growth._evaluate_forces(1, *together)
     n = SCENE.n_particles
-    for b, bed in enumerate(beds):
-        assert len(bed.contacts()) > n  # a bed at rest, not disks in flight
-        alone = bench_growth._one_after_another([bed])
-        bench_growth._evaluate_forces(1, *alone)
-        # The same arithmetic in the same order on the same numbers: bitwise equal.
-        np.testing.assert_array_equal(together[FORCE][b * n:(b + 1) * n], alone[FORCE])
-        np.testing.assert_array_equal(together[TORQUE][b * n:(b + 1) * n], alone[TORQUE])
+    nested = bench_growth._one_after_another(beds)
+    bench_growth._evaluator(False)(1, *nested)
+    for flat in (False, True):
+        together = bench_growth._one_after_another(beds)
+        bench_growth._evaluator(flat)(1, *together)
+        for b, bed in enumerate(beds):
+            assert len(bed.contacts()) > n  # a bed at rest, not disks in flight
+            alone = bench_growth._one_after_another([bed])
+            bench_growth._evaluator(flat)(1, *alone)
+            # The same arithmetic in the same order on the same numbers: bitwise equal.
+            np.testing.assert_array_equal(together[FORCE][b * n:(b + 1) * n], alone[FORCE])
+            np.testing.assert_array_equal(together[TORQUE][b * n:(b + 1) * n], alone[TORQUE])
+        np.testing.assert_array_equal(together[FORCE], nested[FORCE])
+        np.testing.assert_array_equal(together[TORQUE], nested[TORQUE])
     # The two beds differ, so a shuffled concatenation could not pass.
-    assert not np.array_equal(together[FORCE][:n], together[FORCE][n:])
+    assert not np.array_equal(nested[FORCE][:n], nested[FORCE][n:])

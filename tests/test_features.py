@@ -44,3 +44,26 @@ def test_events_compiled_out_leave_the_trajectory_unchanged():
     # Writing events only records what happened; it must not perturb a single bit.
     assert np.array_equal(quiet.positions, logged.positions)
     assert len(logged.take_events().contact) > 0
+
+
+def test_the_flat_pair_loops_give_the_nested_loop_s_run_bit_for_bit():
+    # A deposit's first 4 sqrt(d/g) (landing, contacts opening and closing, the list rebuilt),
+    # through both pair loops; the flat loops sum each disk's forces in the nested loop's order.
+    nested = _run(SMALL, kernel.Features(events=True), steps=40_000)
+    flat = _run(SMALL, kernel.Features(events=True, flat=True), steps=40_000)
+    assert np.array_equal(nested.positions, flat.positions)
+    assert np.array_equal(nested.spins, flat.spins)
+    assert np.array_equal(nested.n_left, flat.n_left) and np.array_equal(nested.n_right, flat.n_right)
+    assert nested.n_rebuilds > 1
+    a, b = nested.take_events(), flat.take_events()
+    assert np.array_equal(a.support, b.support)
+    # Within a step the flat loops write a disk's wall events after all pair events, not after
+    # its own: the same events, in another order inside the step.
+    assert len(a.contact) > 100 and np.array_equal(np.sort(a.contact), np.sort(b.contact))
+
+
+def test_large_beds_take_the_flat_pair_loops():
+    n = kernel.FLAT_PAIRS_FROM
+    large = sim.Scene(n_particles=n, box_width=70.0, fill_height=2.0 * n / 60.0)
+    assert sim.Simulation.random(large)._features().flat
+    assert not sim.Simulation.random(SMALL)._features().flat
