@@ -75,6 +75,7 @@ SPAWN = multiprocessing.get_context("spawn")  # a fresh interpreter: its peak RS
 PROBE_DEPOSITS = 32  # distinct reference beds (the seeds after the reference's): 16 gave 97% of the cost of 47
 PROBE_DISK_EVALUATIONS = 4_000_000  # per probe row and round
 PROBE_ROUNDS = 5
+FORCE, TORQUE = 3, 4  # positions of the force and torque arrays in compute_forces' arguments
 
 
 def bench_growth(quick: bool = False) -> None:
@@ -303,7 +304,7 @@ def _evaluator(flat: bool):
                  nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v, n_touch):
         error = np.zeros(4)
         events = np.zeros((1, 4), np.int64)
-        for _ in range(times):
+        for _ in range(times):  # as sim.step's kernel calls them
             if flat:
                 compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch, nbr_start, nbr_j,
                                     nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v, vel, box_v,
@@ -326,7 +327,7 @@ def _frozen(scene: Scene, state: dict) -> Simulation:
 def _one_after_another(sims: list[Simulation]) -> tuple:
     """compute_forces' arguments for beds laid one after another in memory (disk k of bed b is
     disk b * n + k, each bed with its own pairs), so that one evaluation goes through them in
-    turn, as the same box holding them all; one bed's arguments are its own arrays."""
+    turn, as the same box holding them all (copies: the beds are left as they are)."""
     n = sims[0].scene.n_particles
     used = [s._nbr_start[n] for s in sims]
     first = np.cumsum([0] + used[:-1])
@@ -369,12 +370,16 @@ def _probe(rows: list) -> list:
     for _ in range(PROBE_ROUNDS):
         for r, (_, args, n, *_) in enumerate(rows):
             times = max(1, PROBE_DISK_EVALUATIONS // n)
+            results = []
             for v, flat in enumerate((False, True)):
                 evaluate = _evaluator(flat)
                 evaluate(1, *args)  # compiles once; warms the caches
                 t0 = time.process_time()
                 evaluate(times, *args)
                 best[r][v] = min(best[r][v], 1e9 * (time.process_time() - t0) / (times * n))
+                results.append((args[FORCE].copy(), args[TORQUE].copy()))
+            if not all(np.array_equal(a, b) for a, b in zip(*results)):
+                raise RuntimeError(f"the two pair loops disagree on {rows[r][0]}")
     return [(label, *ns, z, pairs) for (label, _, _, z, pairs), ns in zip(rows, best)]
 
 
@@ -534,12 +539,13 @@ def _print_probe(probed: list, seeds: range) -> None:
     print(f"The force loop alone (forces of the state as it is, nothing advanced) "
           f"evaluated again and again on frozen beds: ns per disk per evaluation in CPU time, the best of "
           f"{PROBE_ROUNDS} interleaved rounds of {PROBE_DISK_EVALUATIONS / 1e6:.0f} million disk-evaluations. "
-          f"Beds one after another are laid out in memory as one bed (disk k of bed b is disk b * 512 + k), so "
+          f"Beds one after another are laid out in memory as one bed (disk k of bed b is disk "
+          f"b * {Scene().n_particles} + k), so "
           f"one evaluation goes through them in turn; the other deposits are the reference scene from seeds "
           f"{seeds.start}-{seeds.stop - 1}, and the large beds are the dense beds above. Nested: "
-          f"sim.step.compute_forces, a loop over each disk's pairs; flat: compute_forces_flat, two loops over "
-          f"the whole list, which beds of {FLAT_PAIRS_FROM:,} disks or more run (the tables above). Both give "
-          f"the same forces bit for bit.")
+          f"sim.step.compute_forces, a loop over each disk's pairs; flat: compute_forces_flat, which gathers "
+          f"the touching pairs from the whole list without a branch and then goes through them, which beds of {FLAT_PAIRS_FROM:,} disks or more run (the tables above). Both gave "
+          f"the same forces bit for bit on every row (checked).")
     print()
     print("| beds | ns per disk, nested pair loop | flat pair loops | contacts per disk | listed pairs per disk |")
     print("|---|---|---|---|---|")

@@ -69,6 +69,7 @@ class Simulation:
         self._n_right = np.full(n, UNDEFINED, np.int64)
         self._n_touch = np.zeros(n, np.int64)
         self._vel_pred = np.zeros((n, 2))
+        self._acc = np.zeros((n, 3))  # compute_forces_flat's sums per disk
         self._alloc_pairs(PAIRS_PER_DISK * n)
         self._ref_pos = np.zeros((n, 2))
         self._motion = box.AT_REST.copy()
@@ -363,12 +364,11 @@ class Simulation:
         self._scr_touch = np.zeros(capacity, np.uint8)
         self._full_start = np.zeros(n + 1, np.int64)
         self._full_j = np.zeros(2 * capacity, np.int64)
-        # For compute_forces_flat: its kernel fills pair_i whenever it builds the list, which
-        # it does first after an allocation or a restore (a Simulation's variant is fixed by
-        # its size, so the list is never built by one variant and used by the other).
+        # For compute_forces_flat, allocated in every bed so that any variant can run (tests
+        # and benchmarks force it); a bed on the nested loop never touches them. The kernel
+        # fills pair_i whenever it builds the list, which it does first after an allocation.
         self._pair_i = np.zeros(capacity, np.int64)
         self._touching = np.zeros(capacity, np.int64)
-        self._acc = np.zeros((n, 3))
 
     def _error_message(self, status: int) -> str:
         step, i, j, value = self._error

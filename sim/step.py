@@ -9,9 +9,10 @@ Contact open/close events are written, when asked, into a preallocated int64 buf
 changes. The kernel is compiled per Features (kernel_for): a scene without friction, rotation,
 support tracking or events runs code that has none of it. The pair forces come from one of two
 loops that give the same numbers bit for bit: compute_forces goes disk by disk through each
-one's pairs, compute_forces_flat through the whole list twice without a branch on which pairs
-touch; the first is faster while the processor's branch predictor has learnt which pairs touch,
-which it can for a small settled bed, the second beyond that (FLAT_PAIRS_FROM disks).
+one's pairs; compute_forces_flat first gathers the touching pairs from the whole list without a
+branch on which ones touch, then goes through those. The first is faster while the processor's
+branch predictor has learnt which pairs touch, which it can for a small settled bed, the
+second beyond that (FLAT_PAIRS_FROM disks).
 """
 import functools
 import math
@@ -65,7 +66,7 @@ def _wall_geometry(w, x, y, box_y, width, radius):
 
 
 @inlined
-def _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k, dx, dy, r2, vxi, vyi, wi,
+def _pair_force(vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k, dx, dy, r2, vxi, vyi, wi,
                 advance, record, step, events, n_ev, error, friction, rotation, predict):
     """Force on i (fx, fy) and tangential force f_t of listed pair k = (i, j), which touches
     (r2 < d^2): Eqs. (2)-(5) along its normal; with advance its spring integrates one step and a
@@ -208,7 +209,7 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
             dy = yi - pos[j, 1]
             r2 = dx * dx + dy * dy
             if r2 < d2:
-                status, n_ev, fx, fy, f_t = _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
+                status, n_ev, fx, fy, f_t = _pair_force(vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
                                                         dx, dy, r2, vxi, vyi, wi, advance, record, step,
                                                         events, n_ev, error, friction, rotation, predict)
                 if status != DONE:
@@ -243,12 +244,15 @@ def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                         nbr_start, nbr_j, nbr_zeta, nbr_touch, pair_i, touching, acc, p, box_y, box_v,
                         vel_n, box_v_n, advance, record, step, events, n_ev, error, n_touch,
                         friction, rotation, count, predict):
-    """compute_forces with the pairs in two flat loops over the list, for beds too large for
-    the branch predictor to learn which listed pairs touch (FLAT_PAIRS_FROM): the first gathers
-    into `touching`, without a branch, the pairs that touch or touched at the previous step;
-    the second goes through those. pair_i holds each listed pair's i. A disk's forces sum in
-    acc in the nested loop's order, so both give the same numbers bit for bit; only the order
-    of the events within a step differs (walls after all pairs)."""
+    """compute_forces with the pairs in flat loops, for beds too large for the branch predictor
+    to learn which listed pairs touch (FLAT_PAIRS_FROM): one pass over the whole list gathers
+    into `touching`, without a branch, the pairs that touch (and, with advance, those that
+    touched at the previous step and may close); a second goes through the gathered pairs; a
+    third, over the disks, adds the walls. pair_i holds each listed pair's i. A disk's forces
+    sum in acc in the nested loop's order, so both give the same numbers bit for bit. Two
+    things differ: within a step a disk's wall events come after every pair's, not after its
+    own pairs'; and when several contacts overlap beyond max_overlap in one step, the error
+    may name another of them (pairs are all checked before walls)."""
     n = pos.shape[0]
     radius = p[RADIUS]
     diam = 2.0 * radius
@@ -277,7 +281,7 @@ def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
         dy = pos[i, 1] - pos[j, 1]
         r2 = dx * dx + dy * dy
         if r2 < d2:
-            status, n_ev, fx, fy, f_t = _pair_force(pos, vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
+            status, n_ev, fx, fy, f_t = _pair_force(vel, omega, vel_n, nbr_zeta, nbr_touch, p, i, j, k,
                                                     dx, dy, r2, vel[i, 0], vel[i, 1],
                                                     omega[i] if rotation else 0.0, advance, record, step,
                                                     events, n_ev, error, friction, rotation, predict)
@@ -372,15 +376,19 @@ def kernel_for(features: Features):
                 ref_pos[:, :] = pos
                 if track:
                     full_rows(n, nbr_start, nbr_j, full_start, full_j)
-                if flat:
-                    for i in range(np.uint64(n)):
-                        for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
-                            pair_i[k] = i
+                # Every variant fills pair_i, so that a Simulation may switch to the flat one
+                # (a test or a benchmark forcing it) without a stale list: a pass over the list
+                # per rebuild, nothing per step.
+                for i in range(np.uint64(n)):
+                    for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
+                        pair_i[k] = i
                 counters[NEED_REBUILD] = 0
                 counters[REBUILDS] += 1
             if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
                            or n_sup + 2 * n > sup_events.shape[0]):
                 return EVENTS_FULL, s, n_ev, n_sup
+            # Each loop is called where it is used: behind a shared dispatching helper, which
+            # LLVM left out of line, the falling bed ran at 0.96x (bench --compare).
             if counters[FORCES_VALID] == 0:
                 if flat:
                     compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,

@@ -7,7 +7,7 @@ import sim
 from pipeline import bench_growth
 
 SCENE = sim.Scene(n_particles=48, box_width=7.0, fill_height=15.0)
-FORCE, TORQUE = 3, 4  # positions of the force and torque arrays in compute_forces' arguments
+FORCE, TORQUE = bench_growth.FORCE, bench_growth.TORQUE
 
 
 def _landed(seed: int) -> sim.Simulation:
