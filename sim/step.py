@@ -34,7 +34,8 @@ from tracker.events import CLOSE, OPEN
 # pattern is beyond it. On this project's machine (Sapphire Rapids), with the growth
 # benchmark's force-loop probe (pipeline/bench_growth.py) run ad hoc on 4 and 8 beds: 4
 # different 512-disk beds one after another cost per disk what one bed does, 8 cost 1.4 times
-# as much; its 32 cost 1.3 times as much in the nested loop as in the flat ones.
+# as much; its 32 cost 1.18-1.31 times as much in the nested loop as in the flat ones (the
+# benchmark's last two runs).
 FLAT_PAIRS_FROM = 4096
 # Kernel return codes; the Python driver turns the error ones into SimulationError messages.
 DONE, EVENTS_FULL, GROW_PAIRS, SETTLED, ERR_OVERLAP, ERR_NONFINITE = range(6)
@@ -113,10 +114,11 @@ def _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev):
 
 
 @inlined
-def _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta, wall_touch, p, box_y, box_v,
-                 box_v_n, advance, record, step, events, n_ev, error, n_touch, friction, rotation, count,
-                 predict):
-    """Disk i's wall forces added to its sums (fxi, fyi, ti); returns (status, event count, fxi, fyi, ti)."""
+def _walls_and_total(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, force, torque, vel_n, wall_zeta, wall_touch,
+                     p, box_y, box_v, box_v_n, advance, record, step, events, n_ev, error, n_touch,
+                     friction, rotation, count, predict):
+    """Disk i's wall forces added to its pair sums (fxi, fyi, ti), and the total added to its
+    force and torque; returns (status, event count)."""
     radius = p[RADIUS]
     width = p[WIDTH]
     # Most disks are far from every wall and were not touching one: skip the three walls.
@@ -127,7 +129,7 @@ def _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta, wall_t
             if overlap > 0.0:
                 if overlap > p[MAX_OVERLAP]:
                     error[0], error[1], error[2], error[3] = step, i, -1 - w, overlap
-                    return ERR_OVERLAP, n_ev, fxi, fyi, ti
+                    return ERR_OVERLAP, n_ev
                 vrx = vxi
                 vry = vyi - box_v
                 if predict:
@@ -155,7 +157,11 @@ def _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta, wall_t
                 wall_zeta[i, w] = 0.0
                 if record:
                     n_ev = _emit(events, n_ev, step, CLOSE, i, -1 - w)
-    return DONE, n_ev, fxi, fyi, ti
+    force[i, 0] += fxi
+    force[i, 1] += fyi
+    if rotation:
+        torque[i] += ti
+    return DONE, n_ev
 
 
 @inlined
@@ -226,16 +232,11 @@ def compute_forces(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                     n_touch[j] += 1
             elif advance and nbr_touch[k] != 0:
                 n_ev = _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev)
-        status, n_ev, fxi, fyi, ti = _wall_forces(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, vel_n, wall_zeta,
-                                                  wall_touch, p, box_y, box_v, box_v_n, advance, record,
-                                                  step, events, n_ev, error, n_touch, friction, rotation,
-                                                  count, predict)
+        status, n_ev = _walls_and_total(i, xi, yi, vxi, vyi, wi, fxi, fyi, ti, force, torque, vel_n, wall_zeta,
+                                        wall_touch, p, box_y, box_v, box_v_n, advance, record, step, events,
+                                        n_ev, error, n_touch, friction, rotation, count, predict)
         if status != DONE:
             return status, n_ev
-        force[i, 0] += fxi
-        force[i, 1] += fyi
-        if rotation:
-            torque[i] += ti
     return DONE, n_ev
 
 
@@ -300,17 +301,13 @@ def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
         else:
             n_ev = _pair_closed(nbr_zeta, nbr_touch, k, i, j, record, step, events, n_ev)
     for i in range(np.uint64(n)):
-        status, n_ev, fxi, fyi, ti = _wall_forces(i, pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1],
-                                                  omega[i] if rotation else 0.0, acc[i, 0], acc[i, 1],
-                                                  acc[i, 2], vel_n, wall_zeta, wall_touch, p, box_y, box_v,
-                                                  box_v_n, advance, record, step, events, n_ev, error,
-                                                  n_touch, friction, rotation, count, predict)
+        status, n_ev = _walls_and_total(i, pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1],
+                                        omega[i] if rotation else 0.0, acc[i, 0], acc[i, 1], acc[i, 2],
+                                        force, torque, vel_n, wall_zeta, wall_touch, p, box_y, box_v, box_v_n,
+                                        advance, record, step, events, n_ev, error, n_touch,
+                                        friction, rotation, count, predict)
         if status != DONE:
             return status, n_ev
-        force[i, 0] += fxi
-        force[i, 1] += fyi
-        if rotation:
-            torque[i] += ti
     return DONE, n_ev
 
 
