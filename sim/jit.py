@@ -9,9 +9,14 @@ is a helper that numba writes into its caller.
 """
 from numba import njit
 
-kernel = njit(cache=True)
-helper = njit(cache=True, _nrt=False)
+# error_model="numpy": a division by zero gives inf or nan instead of raising, so numba leaves
+# out the test for a zero divisor that it puts before every division (a branch in every contact
+# force, which also keeps LLVM from vectorising a loop). Every divisor in the kernels is
+# nonzero by construction (a pair's distance is checked against max_overlap first, k_s before
+# the Coulomb cap divides by it), and the results are the same bit for bit.
+kernel = njit(cache=True, error_model="numpy")
+helper = njit(cache=True, _nrt=False, error_model="numpy")
 # For pieces of a per-pair or per-disk loop that two loops share: numba inlines them into the
 # caller's own code, so each loop compiles as if they were written out in it. Left to LLVM, a
 # wall helper called per disk stayed a call: the step ran at 0.52-0.64x (bench --compare).
-inlined = njit(cache=True, _nrt=False, inline="always")
+inlined = njit(cache=True, _nrt=False, inline="always", error_model="numpy")

@@ -31,11 +31,11 @@ from tracker.events import CLOSE, OPEN
 # Beds from this many disks run compute_forces_flat (Features.flat). In a smaller bed the
 # branch predictor learns which listed pairs touch, since a settled bed tests the same pairs
 # with the same outcomes step after step, and the nested loop is faster; a larger bed's
-# pattern is beyond it. On this project's machine (Sapphire Rapids), with the growth
-# benchmark's force-loop probe (pipeline/bench_growth.py) run ad hoc on 4 and 8 beds: 4
-# different 512-disk beds one after another cost per disk what one bed does, 8 cost 1.4 times
-# as much; its 32 cost 1.18-1.31 times as much in the nested loop as in the flat ones (the
-# benchmark's last two runs).
+# pattern is beyond it. With the growth benchmark's force-loop probe (pipeline/bench_growth.py)
+# run ad hoc on 4 and 8 beds on the machine of 2026-12-12: 4 different 512-disk beds one after
+# another cost per disk what one bed does, 8 cost 1.4 times as much; its 32 cost 1.18-1.31
+# times as much in the nested loop as in the flat ones (two runs), and 1.29 times on the
+# machine of 2026-12-17 (family 6, model 167), where the reference bed cost 0.86 times as much.
 FLAT_PAIRS_FROM = 4096
 # Kernel return codes; the Python driver turns the error ones into SimulationError messages.
 DONE, EVENTS_FULL, GROW_PAIRS, SETTLED, ERR_OVERLAP, ERR_NONFINITE = range(6)
@@ -449,8 +449,9 @@ def kernel_for(features: Features):
                     omega[i] += half * torque[i] * inv_i
                 # A disk cannot leave the box unnoticed: crossing a wall or the base first means
                 # an overlap beyond max_overlap, which compute_forces reports.
-                if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]) and math.isfinite(vel[i, 0])
-                        and math.isfinite(vel[i, 1]) and math.isfinite(omega[i])):
+                # One test of the sum instead of five: it is not finite when one of them is not
+                # (inf - inf is nan); finite values overflow it only when one exceeds 1.8e308 / 5.
+                if not math.isfinite(pos[i, 0] + pos[i, 1] + vel[i, 0] + vel[i, 1] + omega[i]):
                     error[0], error[1], error[2], error[3] = step, i, 0, 0.0
                     return ERR_NONFINITE, s + 1, n_ev, n_sup
                 if track:

@@ -93,10 +93,15 @@ def test_fast_impact_stops_with_step_disk_and_cause(free_scene):
     assert message.startswith("step ") and "disk 0 overlaps disk 1 by" in message
 
 
-def test_non_finite_value_stops_with_step_and_disk(free_scene):
+# The kernel tests the sum of a disk's position, velocity and spin: a nan and an infinity must
+# both be caught (an infinite velocity is caught earlier, as an overlap, once the disk moves).
+@pytest.mark.parametrize("values", [{"_vel": ((1, 0), np.nan)}, {"_omega": ((1,), np.inf)},
+                                    {"_omega": ((1,), -np.inf)}])
+def test_non_finite_value_stops_with_step_and_disk(free_scene, values):
     s = sim.Simulation(free_scene, [[5.0, 5.0], [15.0, 5.0]])
     s.run(10)
-    s._vel[1, 0] = np.nan  # what a diverging force would leave behind
+    for name, (index, value) in values.items():  # what a diverging force would leave behind
+        getattr(s, name)[index] = value
     with pytest.raises(sim.SimulationError, match=r"^step 11: disk 1 has a non-finite"):
         s.run(10)
 
