@@ -39,11 +39,19 @@ DEFAULT_SKINS = (1e-6, 0.1, 0.2, 0.3, 0.5)  # a skin near zero: a cell list ever
 
 
 def machine() -> str:
+    """The CPU, as /proc/cpuinfo names it, and the software that the figures depend on."""
     model = platform.processor() or "unknown CPU"
     try:
         with open("/proc/cpuinfo") as f:
-            model = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
+            fields = dict(line.split(":", 1) for line in f.read().split("\n\n")[0].splitlines() if ":" in line)
+        fields = {key.strip(): value.strip() for key, value in fields.items()}
+        model = fields.get("model name", model)
+        # A VM may hide the processor's name ("Intel(R) Xeon(R) Processor"); family and model
+        # still tell one generation from another (under that name the growth probe's reference
+        # bed took 40.1 ns per disk on 2026-12-12 and 18.4 on a machine of model 167 on 2026-12-17).
+        if "cpu family" in fields and "model" in fields:
+            model += f" (family {fields['cpu family']}, model {fields['model']})"
+    except OSError:
         pass
     return (f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"numpy {np.__version__}, numba {numba.__version__}, single thread")
@@ -255,7 +263,8 @@ def bench_features(scene: Scene, quick: bool) -> None:
 
 
 def _bench_frames(scene: Scene, quick: bool) -> None:
-    """Logging a deposit with and without frames every 1000 steps (same seed, interleaved)."""
+    """Logging a deposit with and without frames every 1000 steps (same seed, interleaved rounds,
+    CPU time: in wall time, with two rounds, the run of 2026-12-17 had frames 16% faster)."""
     import tempfile
 
     from pipeline.protocols import Protocol
@@ -265,18 +274,20 @@ def _bench_frames(scene: Scene, quick: bool) -> None:
     seconds = {0: [], 1000: []}
     size = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(1 if quick else 2):
+        rounds = 1 if quick else 5
+        for _ in range(rounds):
             for every in seconds:
                 log = Path(tmp) / f"frames-{every}" / "bed.mcap"
                 log.parent.mkdir(exist_ok=True)
                 log.unlink(missing_ok=True)
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 record_bed(small, log, protocol=Protocol(kind="deposit", constant_gammas=(), frames_every=every))
-                seconds[every].append(time.perf_counter() - t0)
+                seconds[every].append(time.process_time() - t0)
                 size[every] = log.stat().st_size / 1024
     plain, framed = min(seconds[0]), min(seconds[1000])
     print()
-    print(f"Frames: logging the deposit of a {small.n_particles}-disk bed without frames took {plain:.2f} s "
+    print(f"Frames (CPU time, best of {rounds} interleaved rounds): logging the deposit of a "
+          f"{small.n_particles}-disk bed without frames took {plain:.2f} s "
           f"({size[0]:,.0f} KiB), with a frame every 1000 steps {framed:.2f} s ({size[1000]:,.0f} KiB): "
           f"{framed / plain - 1:+.1%}.")
 
