@@ -25,6 +25,7 @@ from pipeline.protocols import Experiment
 from pipeline.record import BedOutcome, BedTask, run_bed, watch_coordinator
 
 POLL_SECONDS = 0.5
+WORKER_EXIT_SECONDS = 10.0  # on Ctrl-C, from SIGTERM to SIGKILL; a worker takes a moment to exit
 
 
 class ExperimentError(RuntimeError):
@@ -217,8 +218,15 @@ def _close(pool, wait: bool = True) -> None:
     """Shut the pool down; without wait (Ctrl-C) end the local workers now: their logs are cut
     at tap boundaries, like those of a killed run, and a resume continues them."""
     if not wait and isinstance(pool, ProcessPoolExecutor):
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for process in processes:
             process.terminate()
+        # Waited for, so that none outlives the command (a test saw one still running after it).
+        for process in processes:
+            process.join(timeout=WORKER_EXIT_SECONDS)
+            if process.is_alive():
+                process.kill()
+                process.join()
         pool.shutdown(wait=False, cancel_futures=True)
         return
     pool.shutdown()

@@ -173,7 +173,12 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and err.count("\n") == 1, err
     assert f"arches record --resume --out {out}" in err
-    assert workers and not [pid for pid in workers if alive(pid)]  # ended with the coordinator
+    # Ended with the coordinator: it waits for its workers; multiprocessing's resource tracker,
+    # also a child, exits when they have closed its pipe, which may take it a moment longer.
+    deadline = time.monotonic() + 10
+    while [pid for pid in workers if alive(pid)] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert workers and not [pid for pid in workers if alive(pid)]
     assert _complete_taps(out) >= 3
     assert _cli("record", "--resume", "--out", str(out), "--workers", "2", "--quiet").returncode == 0
 
