@@ -117,6 +117,18 @@ def _interval(values) -> tuple[float, float]:
     return float(v.mean()), t_95(len(v) - 1) * float(v.std(ddof=1)) / math.sqrt(len(v))
 
 
+def _differs(values, reference) -> bool:
+    """Whether the mean of values differs from that of reference (the same beds, in order) at the
+    5% level: a paired t-test."""
+    d = np.asarray(values, dtype=float) - np.asarray(reference, dtype=float)
+    if len(d) < 2:
+        return False
+    spread = float(d.std(ddof=1))
+    if spread == 0.0:  # the same shift on every bed (none, for the reference itself)
+        return float(d.mean()) != 0.0
+    return abs(float(d.mean())) > t_95(len(d) - 1) * spread / math.sqrt(len(d))
+
+
 def _ensemble_table(scene: Scene, quick: bool) -> list[dict]:
     seeds, taps = (3, 1) if quick else (SEEDS, TAPS)
     variants = [(REFERENCE_DT, "predicted")] + [(dt, "predicted") for dt in (ENSEMBLE_DTS[:2] if quick else ENSEMBLE_DTS)]
@@ -124,8 +136,11 @@ def _ensemble_table(scene: Scene, quick: bool) -> list[dict]:
     print(f"Settled beds: {seeds} beds (seeds 1..{seeds}) per row, each deposited and tapped {taps} times at "
           f"Gamma = {GAMMA}; a bed's statistics are the means over its taps, the row gives the mean over beds "
           f"and the 95% confidence half-width (Student's t). The reference is dt = {REFERENCE_DT:g}; a "
-          f"statistic marked * lies outside the reference's confidence interval. Seconds per tap are those "
-          f"of one of two workers running side by side.")
+          f"statistic marked * lies outside the reference's confidence interval; one marked ! differs from "
+          f"the reference at the 5% level by a paired t-test over the beds (bed k of every row starts from "
+          f"seed k), which, unlike the first mark, allows for the reference's own noise: two rows of the "
+          f"same dt from other seeds would fall outside each other's interval about one time in seven. "
+          f"Seconds per tap are those of one of two workers running side by side.")
     print()
     print("| dt | dashpot | steps per tap | s per tap | " + " | ".join(STATISTICS) + " |")
     print("|---|---|---|---|" + "---|" * len(STATISTICS))
@@ -138,8 +153,9 @@ def _ensemble_table(scene: Scene, quick: bool) -> list[dict]:
             reference = row
         row["inside"] = {name: abs(row["stats"][name][0] - reference["stats"][name][0]) <= reference["stats"][name][1]
                          for name in STATISTICS}
+        row["differs"] = {name: _differs(row["per_bed"][name], reference["per_bed"][name]) for name in STATISTICS}
         row["error"] = {name: abs(row["stats"][name][0] / reference["stats"][name][0] - 1) for name in STATISTICS}
-        cells = " | ".join(f"{m:.4f} ± {h:.4f}{'' if row['inside'][name] else ' *'}"
+        cells = " | ".join(f"{m:.4f} ± {h:.4f}{'' if row['inside'][name] else ' *'}{' !' if row['differs'][name] else ''}"
                            for name, (m, h) in row["stats"].items())
         flag = f" ({row['unsettled']} taps unsettled)" if row["unsettled"] else ""
         print(f"| {dt:g} | {dashpot} | {row['steps_per_tap']:,.0f}{flag} | {row['seconds_per_tap']:.2f} | {cells} |",
