@@ -139,7 +139,7 @@ def _ensemble_table(scene: Scene, quick: bool) -> list[dict]:
           f"statistic marked * lies outside the reference's confidence interval; one marked ! differs from "
           f"the reference at the 5% level by a paired t-test over the beds (bed k of every row starts from "
           f"seed k), which, unlike the first mark, allows for the reference's own noise: two rows of the "
-          f"same dt from other seeds would fall outside each other's interval about one time in seven. "
+          f"same dt from other seeds would fall outside each other's interval about one time in seven (8 beds). "
           f"Seconds per tap are those of one of two workers running side by side.")
     print()
     print("| dt | dashpot | steps per tap | s per tap | " + " | ".join(STATISTICS) + " |")

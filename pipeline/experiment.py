@@ -221,9 +221,10 @@ def _close(pool, wait: bool = True) -> None:
         processes = list((getattr(pool, "_processes", None) or {}).values())
         for process in processes:
             process.terminate()
-        # Waited for, so that none outlives the command (a test saw one still running after it).
+        # Waited for, so that none outlives the command; one deadline for them all.
+        deadline = time.monotonic() + WORKER_EXIT_SECONDS
         for process in processes:
-            process.join(timeout=WORKER_EXIT_SECONDS)
+            process.join(timeout=max(0.0, deadline - time.monotonic()))
             if process.is_alive():
                 process.kill()
                 process.join()

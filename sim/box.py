@@ -42,6 +42,11 @@ class SineTap:
     t_start: float
     omega: float = 2.0
 
+    def __post_init__(self):
+        # The kernel divides by omega (the half period): zero would give a tap that never ends.
+        if not (math.isfinite(self.omega) and self.omega > 0.0):
+            raise ValueError(f"a tap's angular frequency must be a positive number, got {self.omega!r}")
+
     @classmethod
     def from_gamma(cls, gamma: float, t_start: float, omega: float = 2.0) -> "SineTap":
         return cls(amplitude=gamma / omega**2, t_start=t_start, omega=omega)

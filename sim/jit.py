@@ -11,9 +11,10 @@ from numba import njit
 
 # error_model="numpy": a division by zero gives inf or nan instead of raising, so numba leaves
 # out the test for a zero divisor that it puts before every division (a branch in every contact
-# force, which also keeps LLVM from vectorising a loop). Every divisor in the kernels is
+# force, which also keeps LLVM from vectorising a loop). Every divisor in the time step is
 # nonzero by construction (a pair's distance is checked against max_overlap first, k_s before
-# the Coulomb cap divides by it), and the results are the same bit for bit.
+# the Coulomb cap divides by it, a tap's omega when the tap is made), and the results are the
+# same bit for bit; sim.step.contact_table, which may see any state, tests its one divisor.
 kernel = njit(cache=True, error_model="numpy")
 helper = njit(cache=True, _nrt=False, error_model="numpy")
 # For pieces of a per-pair or per-disk loop that two loops share: numba inlines them into the

@@ -492,6 +492,8 @@ def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_
             r2 = dx * dx + dy * dy
             if r2 < diam * diam:
                 r = math.sqrt(r2)
+                if r == 0.0:  # no normal; the kernels' error model would give nan, not an error
+                    raise ValueError("two disks share a centre: their contact has no normal")
                 nx = dx / r
                 ny = dy / r
                 vrx = vel[i, 0] - vel[j, 0]

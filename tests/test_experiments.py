@@ -173,8 +173,9 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and err.count("\n") == 1, err
     assert f"arches record --resume --out {out}" in err
-    # Ended with the coordinator: it waits for its workers; multiprocessing's resource tracker,
-    # also a child, exits when they have closed its pipe, which may take it a moment longer.
+    # Ended with the coordinator. Multiprocessing's resource tracker, also a child, exits only
+    # once every other process has closed its pipe: it was seen alive the instant the
+    # coordinator had returned, so the children get a moment to finish exiting.
     deadline = time.monotonic() + 10
     while [pid for pid in workers if alive(pid)] and time.monotonic() < deadline:
         time.sleep(0.05)

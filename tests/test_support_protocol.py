@@ -330,30 +330,36 @@ def test_the_fast_path_tests_are_exactly_the_protocols():
 
 def test_the_step_gives_the_supports_of_a_separate_pass_after_it():
     """The supports the time step tracks are those of update_supports applied after each step
-    to a bed run without support tracking (its motion does not depend on the supports), carried
-    step by step, while the bed lands and supports change. This guards a step that applies the
-    protocol elsewhere in the step: one that ran it for each disk inside the second kick, tried
-    and measured slower, passed this test, and failed it when a disk's protocol ran before its
-    kick or with another contact distance."""
+    to a bed run without support tracking (its motion does not depend on the supports), with
+    that bed's own pair list and contact counts, carried step by step while the bed lands and
+    supports change. This guards a step that applies the protocol elsewhere in the step: one
+    that ran it for each disk inside the second kick, tried and measured slower, passed this
+    test, and failed it when a disk's protocol ran before its kick or with another contact
+    distance."""
     from sim import Scene, Simulation
 
     scene = Scene(n_particles=128, fill_height=40.0)
+    n = scene.n_particles
     tracked = Simulation.random(scene, events=True)
     plain = Simulation.random(scene, supports=False)
     tracked.run(40_000)  # 4 sqrt(d/g): the bed is landing
     plain.run(40_000)
     n_left, n_right = tracked.n_left, tracked.n_right  # a common start
-    events = np.zeros((2 * scene.n_particles, 5), np.int64)
+    events = np.zeros((2 * n, 5), np.int64)
+    full_start = np.zeros(n + 1, np.int64)
     changes = 0
     for _ in range(1500):
         tracked.run(1)
         plain.run(1)
         assert np.array_equal(tracked._pos, plain._pos)
-        # The pair list and contact counts are the tracked bed's: they depend on the positions only.
-        _, changed, _ = update_supports(plain._pos, plain._vel, n_left, n_right, tracked._full_start,
-                                        tracked._full_j, plain.box_height, plain.box_velocity,
-                                        scene.radius, scene.box_width, plain.step, False, events, 0,
-                                        tracked._n_touch)
+        full_j = np.zeros(2 * len(plain._nbr_j), np.int64)
+        full_rows(n, plain._nbr_start, plain._nbr_j, full_start, full_j)
+        contacts = plain.contacts()
+        n_touch = np.bincount(contacts["i"].astype(np.int64), minlength=n)
+        n_touch += np.bincount(contacts["j"][contacts["j"] >= 0].astype(np.int64), minlength=n)
+        _, changed, _ = update_supports(plain._pos, plain._vel, n_left, n_right, full_start, full_j,
+                                        plain.box_height, plain.box_velocity, scene.radius, scene.box_width,
+                                        plain.step, False, events, 0, n_touch)
         changes += changed
         assert np.array_equal(n_left, tracked.n_left) and np.array_equal(n_right, tracked.n_right)
-    assert changes > 100  # the comparison ran while supports changed
+    assert changes > 100  # the comparison ran while supports changed (157 times)

@@ -168,3 +168,14 @@ def test_the_dt_limit_keeps_the_densest_beds_dashpots_stable():
     assert rate_n * dt < 1 and rate_t * dt < 2
     half = sim.Scene(dashpot_velocity="half_step")
     assert rate_n * sim.max_stable_dt(half) < 2
+
+
+def test_the_divisions_the_kernels_no_longer_check_are_refused_where_they_could_be_zero(free_scene):
+    # The kernels compile with numba's error_model="numpy" (sim.jit): a zero divisor would give
+    # inf or nan silently, so the two places where a user's input could make one refuse it.
+    from sim.box import SineTap
+    with pytest.raises(ValueError, match="angular frequency must be a positive number"):
+        SineTap(amplitude=0.1, t_start=0.0, omega=0.0)
+    s = sim.Simulation(free_scene, [[5.0, 5.0], [5.0, 5.0]])  # placed on one another
+    with pytest.raises(ValueError, match="share a centre"):
+        s.contacts()
