@@ -43,9 +43,7 @@ class SineTap:
     omega: float = 2.0
 
     def __post_init__(self):
-        # The kernel divides by omega (the half period): zero would give a tap that never ends.
-        if not (math.isfinite(self.omega) and self.omega > 0.0):
-            raise ValueError(f"a tap's angular frequency must be a positive number, got {self.omega!r}")
+        _check_omega(self.omega)
 
     @classmethod
     def from_gamma(cls, gamma: float, t_start: float, omega: float = 2.0) -> "SineTap":
@@ -60,3 +58,19 @@ class SineTap:
 
 
 AT_REST = np.array([REST, 0.0, 1.0, 0.0])
+
+
+def _check_omega(omega: float) -> None:
+    # The kernel divides by omega (the half period), and without a test for zero (sim.jit): a
+    # zero would give a tap that never ends.
+    if not (math.isfinite(omega) and omega > 0.0):
+        raise ValueError(f"a tap's angular frequency must be a positive number, got {omega!r}")
+
+
+def motion_array(values) -> np.ndarray:
+    """A box motion as the kernel reads it (SineTap.array, AT_REST), from a checkpoint: checked."""
+    motion = np.array(values, dtype=np.float64)
+    if motion.shape != AT_REST.shape or not np.all(np.isfinite(motion)) or motion[KIND] not in (REST, SINE):
+        raise ValueError(f"a box motion is {len(AT_REST)} finite numbers of kind {REST:g} or {SINE:g}")
+    _check_omega(float(motion[OMEGA]))
+    return motion

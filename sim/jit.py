@@ -13,7 +13,7 @@ from numba import njit
 # out the test for a zero divisor that it puts before every division (a branch in every contact
 # force, which also keeps LLVM from vectorising a loop). Every divisor in the time step is
 # nonzero by construction (a pair's distance is checked against max_overlap first, k_s before
-# the Coulomb cap divides by it, a tap's omega when the tap is made), and the results are the
+# the Coulomb cap divides by it, a tap's omega when the tap is made or read from a checkpoint), and the results are the
 # same bit for bit; sim.step.contact_table, which may see any state, tests its one divisor.
 kernel = njit(cache=True, error_model="numpy")
 helper = njit(cache=True, _nrt=False, error_model="numpy")

@@ -272,7 +272,7 @@ class Simulation:
             sim._wall_touch[:] = np.reshape(state["wall_touch"], (n, kernel.WALLS))
             sim._clock[:] = state["clock"]
             sim._counters[:] = state["counters"]
-            sim._motion = np.array(state["motion"], dtype=np.float64)
+            sim._motion = box.motion_array(state["motion"])
             pair_i, pair_j = np.asarray(state["pair_i"]), np.asarray(state["pair_j"])
             pair_zeta = np.asarray(state["pair_zeta"], dtype=np.float64)
         except (KeyError, ValueError) as exc:

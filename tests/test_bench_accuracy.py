@@ -1,7 +1,7 @@
 """The accuracy benchmark's test of a row against the reference, on numbers whose answer is known."""
 import numpy as np
 
-from pipeline.bench_accuracy import _differs
+from pipeline.bench_accuracy import _differs, _interval
 
 
 def test_a_paired_shift_is_found_and_noise_is_not():
@@ -12,9 +12,10 @@ def test_a_paired_shift_is_found_and_noise_is_not():
     assert not _differs(reference, reference)
     steps = np.arange(8.0)  # exact in binary: the same shift on every bed, no rounding spread
     assert _differs(steps + 0.5, steps) and not _differs(steps, steps)
-    # An unpaired comparison of the means would miss the shift above: 0.01 is well inside the
-    # reference's own 95% interval, whose half-width is set by the spread between beds.
-    assert 0.01 < 2.365 * reference.std(ddof=1) / np.sqrt(8)
+    # The benchmark's other mark misses that shift: the shifted mean lies inside the reference's
+    # own 95% interval, whose half-width is set by the spread between beds.
+    mean, half_width = _interval(reference)
+    assert abs(np.mean(reference + 0.01 + noise) - mean) <= half_width
 
 
 def test_the_paired_test_raises_false_alarms_at_its_level():

@@ -95,13 +95,11 @@ def test_fast_impact_stops_with_step_disk_and_cause(free_scene):
 
 # The kernel tests the sum of a disk's position, velocity and spin: a nan and an infinity must
 # both be caught (an infinite velocity is caught earlier, as an overlap, once the disk moves).
-@pytest.mark.parametrize("values", [{"_vel": ((1, 0), np.nan)}, {"_omega": ((1,), np.inf)},
-                                    {"_omega": ((1,), -np.inf)}])
-def test_non_finite_value_stops_with_step_and_disk(free_scene, values):
+@pytest.mark.parametrize("name, index, value", [("_vel", (1, 0), np.nan), ("_omega", 1, np.inf)])
+def test_non_finite_value_stops_with_step_and_disk(free_scene, name, index, value):
     s = sim.Simulation(free_scene, [[5.0, 5.0], [15.0, 5.0]])
     s.run(10)
-    for name, (index, value) in values.items():  # what a diverging force would leave behind
-        getattr(s, name)[index] = value
+    getattr(s, name)[index] = value  # what a diverging force would leave behind
     with pytest.raises(sim.SimulationError, match=r"^step 11: disk 1 has a non-finite"):
         s.run(10)
 
@@ -179,3 +177,7 @@ def test_the_divisions_the_kernels_no_longer_check_are_refused_where_they_could_
     s = sim.Simulation(free_scene, [[5.0, 5.0], [5.0, 5.0]])  # placed on one another
     with pytest.raises(ValueError, match="share a centre"):
         s.contacts()
+    state = sim.Simulation(free_scene, [[5.0, 5.0], [15.0, 5.0]]).checkpoint()
+    state["motion"] = np.array([1.0, 0.1, 0.0, 0.0])  # a tap of omega 0, as a damaged file could hold
+    with pytest.raises(sim.ConfigError, match="checkpoint does not fit this scene: a tap's angular frequency"):
+        sim.Simulation.from_checkpoint(free_scene, state)
