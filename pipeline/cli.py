@@ -40,9 +40,17 @@ def _seed(text: str) -> int:
 
 
 def _scene(args):
+    """The scene of --config: a scene file, or an experiment file (whose [scene] is taken)."""
+    from pipeline.protocols import load_experiment
     from sim import Scene, load_scene
+    from sim.config import read_toml
 
-    scene = load_scene(args.config) if args.config else Scene()
+    if not args.config:
+        scene = Scene()
+    elif {"protocol", "name"} & set(read_toml(args.config)):
+        scene = load_experiment(args.config).scene
+    else:
+        scene = load_scene(args.config)
     return scene.replace(seed=args.seed) if args.seed is not None else scene
 
 
@@ -81,21 +89,34 @@ def cmd_record(args) -> int:
     from pathlib import Path
 
     from pipeline import recording
-    from pipeline.experiment import experiment_of_manifest, run_experiment
+    from pipeline.experiment import check_executor, experiment_of_manifest, run_experiment
     from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
     from sim import Scene
 
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
+    if args.scheduler and args.executor != "dask":
+        raise UsageError("--scheduler is the address of a Dask scheduler: give --executor dask too")
+    check_executor(args.executor, args.scheduler)  # before the recording folder is made
+    if args.gamma is not None and args.taps is None:
+        raise UsageError("--gamma is the Gamma of --taps: give --taps too")
     if args.resume:
-        if args.preset or args.config or args.taps is not None:
+        given = [flag for flag, value in (("--preset", args.preset), ("--config", args.config),
+                                          ("--taps", args.taps), ("--gamma", args.gamma), ("--seed", args.seed),
+                                          ("--frames-every", args.frames_every)) if value is not None]
+        if given:
             raise UsageError("--resume continues the recording as its manifest describes it: "
-                             "drop --preset, --config and --taps")
+                             f"drop {', '.join(given)}")
+        if args.force:
+            raise UsageError("--resume keeps the recording and --force replaces it: give one of them")
         if not args.out:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
         experiment = experiment_of_manifest(out)
+        if all(bed["status"] == "complete" for bed in recording.read_manifest(out)["beds"]):
+            print(f"arches record: {out} is complete: nothing to resume")
+            return 0
     else:
         if args.preset and args.config:
             raise UsageError("give --preset or --config, not both")
@@ -108,14 +129,15 @@ def cmd_record(args) -> int:
         if args.taps is not None:
             if args.taps < 1:
                 raise UsageError(f"--taps must be at least 1, got {args.taps}")
-            if not args.gamma > 0:
-                raise UsageError(f"--gamma must be positive, got {args.gamma}")
+            gamma = 1.0 if args.gamma is None else args.gamma
+            if not gamma > 0:
+                raise UsageError(f"--gamma must be positive, got {gamma}")
             experiment = Experiment(experiment.scene, Protocol(
-                kind="taps", constant_gammas=(args.gamma,), constant_taps=args.taps,
+                kind="taps", constant_gammas=(gamma,), constant_taps=args.taps,
                 frames_every=experiment.protocol.frames_every), experiment.name)
         if args.seed is not None:
             experiment = Experiment(experiment.scene.replace(seed=args.seed), experiment.protocol, experiment.name)
-        if args.frames_every:
+        if args.frames_every is not None:
             if args.frames_every < 0:
                 raise UsageError(f"--frames-every must not be negative, got {args.frames_every}")
             from dataclasses import replace
@@ -281,7 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--quiet", action="store_true", help="no progress lines")
     demo.set_defaults(func=cmd_demo)
     dep = sub.add_parser("deposit", help="deposit one bed (no log) and print what it measured")
-    dep.add_argument("--config", help="scene TOML file (default: the paper's reference scene)")
+    dep.add_argument("--config", help="scene or experiment TOML file, whose [scene] is used "
+                     "(default: the paper's reference scene)")
     dep.add_argument("--seed", type=_seed, help="random seed (overrides the scene's)")
     dep.add_argument("--quiet", action="store_true", help="no progress lines")
     dep.set_defaults(func=cmd_deposit)
@@ -291,14 +314,14 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--out", help="recording folder (default: recordings/NAME)")
     record.add_argument("--seed", type=_seed, help="seed of the first bed (overrides the scene's)")
     record.add_argument("--taps", type=int, help="instead of the protocol: the deposit, then this many taps")
-    record.add_argument("--gamma", type=float, default=1.0, help="Gamma = A w^2 of those taps, in g (default 1)")
+    record.add_argument("--gamma", type=float, help="Gamma = A w^2 of those taps, in g (default 1)")
     record.add_argument("--workers", type=int, help="beds run in this many processes (default: all cores)")
     record.add_argument("--executor", choices=["local", "dask"], default="local",
                         help="local processes, or a Dask cluster (with --scheduler)")
     record.add_argument("--scheduler", help="address of the Dask scheduler, e.g. tcp://host:8786")
     record.add_argument("--resume", action="store_true", help="continue the recording in --out")
-    record.add_argument("--frames-every", type=int, default=0, metavar="K",
-                        help="also log a frame every K steps (default: settled frames only)")
+    record.add_argument("--frames-every", type=int, metavar="K",
+                        help="also log a frame every K steps (default: the protocol's, settled frames only)")
     record.add_argument("--force", action="store_true", help="replace an existing recording")
     record.add_argument("--quiet", action="store_true", help="no progress lines")
     record.set_defaults(func=cmd_record)

@@ -20,7 +20,7 @@ def prepare_demo_folder(out: Path) -> None:
         raise recording.RecordingError(f"{out} exists and is not a folder; pass another --out")
     if out.exists() and any(out.iterdir()):
         try:
-            made_by = recording.read_manifest(out).get("made_by")
+            made_by = recording.manifest_of(out).get("made_by")
         except recording.RecordingError:
             made_by = None
         if made_by != MADE_BY:

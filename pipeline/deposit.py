@@ -1,5 +1,6 @@
 """The initial deposit of a bed, run until it settles by the paper's criterion (Sec. IV):
 supports unchanged for 10^4 steps with the bed at rest (sim.Simulation.run_until_settled)."""
+import math
 import time
 from dataclasses import dataclass
 
@@ -34,9 +35,14 @@ class DepositReport:
             f"speed            {self.steps_per_second:,.0f} steps/s ({self.wall_seconds:.1f} s wall)",
             f"kinetic energy   {self.kinetic_energy_per_disk:.3g} m g d per disk",
             f"bed height       {self.bed_height:.2f} d (top of the highest disk)",
-            f"packing fraction {self.phi:.4f} (bulk band, see README)",
+            f"packing fraction {phi_text(self.phi, ', see README')}",
             f"coordination z   {self.z:.3f} contacts per disk",
         ]
+
+
+def phi_text(phi: float, more: str = "") -> str:
+    """phi for a report line: a bed too shallow for the bulk band has none (nan)."""
+    return f"{phi:.4f} (bulk band{more})" if math.isfinite(phi) else f"n/a (bed too shallow for the bulk band{more})"
 
 
 def deposit(sim: Simulation, max_time: float = MAX_TIME, progress=None) -> DepositReport:

@@ -8,6 +8,7 @@ executor. Results do not depend on the executor or on the number of workers.
 """
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import time
@@ -19,10 +20,10 @@ from typing import Callable
 
 from pipeline import recording
 from pipeline.beds import bed_tasks
-from pipeline.log_reader import may_be_log
+from pipeline.deposit import phi_text
 from pipeline.projection import eta_seconds
 from pipeline.protocols import Experiment
-from pipeline.record import BedOutcome, BedTask, run_bed, watch_coordinator
+from pipeline.record import BedOutcome, BedTask, resumable_log, run_bed, watch_coordinator
 
 POLL_SECONDS = 0.5
 WORKER_EXIT_SECONDS = 10.0  # on Ctrl-C, from SIGTERM to SIGKILL; a worker takes a moment to exit
@@ -75,9 +76,9 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     old = {}
     if resume:
         old = {b["bed"]: b for b in recording.read_manifest(folder).get("beds", [])}
-        for t in tasks:  # a resume starts a bed whose log it cannot read afresh: never a foreign file
-            if t.log_path.is_file() and not may_be_log(t.log_path):
-                raise ExperimentError(f"{t.log_path} is not an MCAP log; move it away before resuming")
+        for t in tasks:  # before any bed runs: a refusal must not wait for the others to finish
+            if old.get(t.bed, {}).get("status") != "complete":
+                resumable_log(t)
     manifest["beds"] = [manifest_entry(t) for t in tasks]
     for entry in manifest["beds"]:
         if old.get(entry["bed"], {}).get("status") == "complete":
@@ -107,7 +108,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                 report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
                        f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
                        f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
-                       f"phi {info['phi']:.4f} | all beds {done}/{total} configurations, "
+                       f"phi {phi_text(info['phi'])} | all beds {done}/{total} configurations, "
                        f"ETA {_eta(left)}")
 
     def finish(outcome: BedOutcome):
@@ -182,23 +183,29 @@ def _eta(projected: float | None) -> str:
     return f"{projected / 60:.1f} min" if projected >= 60 else f"{projected:.0f} s"
 
 
+def check_executor(executor: str, scheduler: str | None) -> None:
+    """What _pool needs of the executor and scheduler that can be known before anything runs."""
+    if executor not in ("local", "dask"):
+        raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
+    if executor == "dask":
+        if importlib.util.find_spec("distributed") is None:
+            raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'")
+        if not scheduler:
+            raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+
+
 def _pool(executor: str, workers: int, scheduler: str | None):
+    check_executor(executor, scheduler)
     if executor == "local":
         # numba's threading layers are not fork-safe: workers start fresh ("spawn").
         return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
                                    initializer=watch_coordinator)
-    if executor == "dask":
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'") from None
-        if not scheduler:
-            raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
-        try:
-            return _DaskPool(Client(scheduler))
-        except OSError as exc:  # dask's connection timeout
-            raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-    raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
+    from dask.distributed import Client
+
+    try:
+        return _DaskPool(Client(scheduler))
+    except OSError as exc:  # dask's connection timeout
+        raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
 
 
 class _DaskPool:

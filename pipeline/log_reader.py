@@ -2,42 +2,90 @@
 
 The reader streams the file instead of using its summary, so a log without a footer (the
 writer was killed) reads up to its last complete chunk; `truncated` then says so. A file that
-is not MCAP, an MCAP file that is not an arches log, a newer format version, or a message that
-does not decode all raise LogError with one line.
+is not MCAP, an MCAP file that is not an arches log, a newer format version, a message that
+does not decode, and a damaged log (one that does not read although it was not cut short) all
+raise LogError with one line.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 from pathlib import Path
 from typing import Iterator
 
 import zstandard
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Channel, Message
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 
 from pipeline import log_schema as S
 from pipeline.protobuf import DecodeError
 
-# What a stream cut at an arbitrary byte raises: a short read, a record that runs past the
-# end, a chunk whose compressed bytes stop early, or a CRC that no longer matches.
-_CUT = (McapError, struct.error, EOFError, zstandard.ZstdError)
+# What a stream cut or damaged at an arbitrary byte raises: a short read, a record that runs
+# past the end, a chunk whose compressed bytes stop early or do not decompress, a CRC that does
+# not match, a name that is not UTF-8, a length too large to read. Which of the two it was, the
+# file's bytes tell (_damage).
+_UNREADABLE = (McapError, struct.error, EOFError, zstandard.ZstdError, CRCValidationError, UnicodeDecodeError,
+               OverflowError)
 
 
 class LogError(ValueError):
     """A log that cannot be read; the message is one line that names the file."""
 
 
+class LogCutAtStart(LogError):
+    """A log cut before its /run message was whole (its writer was killed at once): it holds
+    nothing, so a resume may start it afresh, which it may not do to any other unreadable file."""
+
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+_HEAD = 9  # every record starts with its opcode (1 byte) and the length of the rest (8)
+# What a writer's finish() ends the file with: the footer record (opcode 2, 20 bytes long), then
+# the magic. A log without it was cut short; one with it that does not read is damaged.
+_FOOTER_HEAD = b"\x02" + (20).to_bytes(8, "little")
+_FOOTER_SIZE = _HEAD + 20
 
 
-def may_be_log(path: Path) -> bool:
-    """Whether the file starts as an MCAP file does (or is one cut before its magic was whole)."""
+def closed_log_taps(path: Path) -> int | None:
+    """The complete taps of a log its writer closed, counted in its MCAP summary (the chunks are
+    not read); None for a file that is not such a log: cut short, or no MCAP file at all."""
     with open(path, "rb") as f:
-        head = f.read(len(MCAP_MAGIC))
-    return head == MCAP_MAGIC[:len(head)]
+        if not _closed(f):
+            return None
+        f.seek(0)
+        try:
+            summary = make_reader(f).get_summary()
+        except _UNREADABLE:
+            return None
+    if summary is None or summary.statistics is None:
+        return None
+    counts = summary.statistics.channel_message_counts
+    return sum(counts.get(cid, 0) for cid, channel in summary.channels.items() if channel.topic == S.CHECKPOINT)
+
+
+def _closed(f) -> bool:
+    size = os.fstat(f.fileno()).st_size
+    if size < 2 * len(MCAP_MAGIC) + _FOOTER_SIZE:
+        return False
+    f.seek(size - _FOOTER_SIZE - len(MCAP_MAGIC))
+    tail = f.read()
+    return tail.startswith(_FOOTER_HEAD) and tail.endswith(MCAP_MAGIC)
+
+
+def _damage(f, start: int) -> str | None:
+    """Where the record at start, which does not read, is damaged; None when it is merely cut
+    off by the end of the file. It is damaged when its bytes are all there, or when the writer
+    closed the file (a damaged length field can make a record seem to run past the end)."""
+    f.seek(start)
+    head = f.read(_HEAD)
+    if len(head) == _HEAD:
+        end = start + _HEAD + int.from_bytes(head[1:], "little")
+        if end <= os.fstat(f.fileno()).st_size:
+            return f"in bytes {start:,} to {end:,}"
+    return f"from byte {start:,}" if _closed(f) else None
 
 
 class LogReader:
@@ -50,9 +98,14 @@ class LogReader:
         if not self.path.is_file():
             raise LogError(f"{self.path}: no such log file")
         with open(self.path, "rb") as f:
-            if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise LogError(f"{self.path}: not an MCAP file")
+            head = f.read(len(MCAP_MAGIC))
+        if head != MCAP_MAGIC:
+            if MCAP_MAGIC.startswith(head):
+                raise LogCutAtStart(f"{self.path}: cut short before its first message")
+            raise LogError(f"{self.path}: not an MCAP file")
         first = next(self.messages(), None)
+        if first is None and self.truncated:
+            raise LogCutAtStart(f"{self.path}: cut short before its first message")
         if first is None or first[0] != S.RUN:
             raise LogError(f"{self.path}: not an arches log (no /run message at its start)")
 
@@ -67,11 +120,16 @@ class LogReader:
         with open(self.path, "rb") as f:
             records = StreamReader(f, validate_crcs=True).records
             while True:
+                start = max(f.tell(), len(MCAP_MAGIC))  # where the record about to be read begins
                 try:
                     record = next(records)
                 except StopIteration:
                     return
-                except _CUT:
+                except _UNREADABLE as exc:
+                    where = _damage(f, start)
+                    if where is not None:
+                        raise LogError(f"{self.path}: damaged {where} of {os.fstat(f.fileno()).st_size:,}, not "
+                                       f"merely cut short ({str(exc) or type(exc).__name__})") from None
                     self.truncated = True
                     return
                 if isinstance(record, Channel):

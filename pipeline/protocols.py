@@ -23,7 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from sim import ConfigError, Scene
-from sim.config import from_table
+from sim.config import from_table, read_toml
 from sim.scene import MAX_SEED, scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
 
@@ -83,12 +83,11 @@ def _validate(p: Protocol) -> None:
     for g in p.constant_gammas:
         if not (math.isfinite(g) and g > 0):
             raise ConfigError(f"protocol.constant_gammas holds {g}: each Gamma must be a positive finite number")
-    if p.settle_steps < 1 or p.max_tap_steps < 1:
-        raise ConfigError("protocol.settle_steps and protocol.max_tap_steps must be positive")
+    for name in ("settle_steps", "max_tap_steps", "omega", "settle_ke"):
+        if getattr(p, name) <= 0:
+            raise ConfigError(f"protocol.{name} must be positive, got {getattr(p, name)!r}")
     if p.frames_every < 0:
         raise ConfigError(f"protocol.frames_every must not be negative, got {p.frames_every}")
-    if p.omega <= 0 or p.settle_ke <= 0:
-        raise ConfigError("protocol.omega and protocol.settle_ke must be positive")
     if p.kind == "taps":
         if p.constant_taps < 1:
             raise ConfigError(f"protocol.constant_taps must be at least 1, got {p.constant_taps}")
@@ -113,6 +112,14 @@ def _validate(p: Protocol) -> None:
     if p.kind != "deposit" and _taps_per_bed(p) > MAX_TAPS:
         raise ConfigError(f"protocol asks for more than {MAX_TAPS:,} taps of one bed "
                           "(check constant_taps, cycles and gamma_max / delta_gamma)")
+    # A tap moves the box by A = Gamma / omega^2 over pi / omega: both must be ordinary numbers.
+    square = p.omega * p.omega  # as pipeline.record computes A (** raises where * gives inf)
+    ramp = (p.delta_gamma, p.gamma_max) if p.kind == "annealing" else ()
+    for g in (*ramp, *p.constant_gammas) if p.kind != "deposit" else ():
+        amplitude = g / square if square > 0 else math.inf
+        if not (0 < amplitude < math.inf and 0 < math.pi / p.omega < math.inf):
+            raise ConfigError(f"protocol.omega = {p.omega!r} makes a tap of Gamma {g:g} move the box by "
+                              f"{amplitude:g} d: use an omega near the paper's 2")
 
 
 def _taps_per_bed(p: Protocol) -> int:
@@ -179,6 +186,10 @@ class Experiment:
     name: str = "experiment"
 
     def __post_init__(self):
+        # The name is the default recording folder, recordings/NAME: one path component, so that a
+        # name can neither point elsewhere nor be recordings/ itself (which --force would empty).
+        if not isinstance(self.name, str) or self.name in ("", ".", "..") or "/" in self.name or "\0" in self.name:
+            raise ConfigError(f"the experiment's name must be a plain folder name, got {self.name!r}")
         if self.scene.seed + self.protocol.beds - 1 > MAX_SEED:
             raise ConfigError(f"the beds' seeds {self.scene.seed} .. {self.scene.seed + self.protocol.beds - 1} "
                               "do not fit in 0 .. 2^63 - 1")
@@ -194,21 +205,17 @@ def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
     scene = scene_from_dict(data.get("scene", {}), f"[scene] of {where}")
     # A file without [protocol] describes one deposit, not the paper's hours-long annealing.
     table = data.get("protocol", {"kind": "deposit", "constant_gammas": []})
-    if isinstance(table, dict) and not isinstance(table.get("constant_gammas", []), list):
-        raise ConfigError(f"protocol.constant_gammas must be a list of numbers in {where}")
+    if isinstance(table, dict):
+        gammas = table.get("constant_gammas", [])
+        if not isinstance(gammas, list) or any(isinstance(g, bool) or not isinstance(g, (int, float)) for g in gammas):
+            raise ConfigError(f"protocol.constant_gammas must be a list of numbers in {where}, got {gammas!r}")
     protocol = from_table(Protocol, table, f"[protocol] of {where}")
     return Experiment(scene, protocol, str(data.get("name", name)))
 
 
 def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
-    return experiment_from_dict(data, str(path), path.stem)
+    return experiment_from_dict(read_toml(path), str(path), path.stem)
 
 
 def load_preset(name: str) -> Experiment:

@@ -21,9 +21,10 @@ from typing import Callable
 import numpy as np
 
 from pipeline import log_schema as S
-from pipeline.log_reader import LogError, LogReader
+from pipeline.log_reader import LogCutAtStart, LogError, LogReader
 from pipeline.log_writer import LogWriter
 from pipeline.protocols import Protocol, TapSpec
+from pipeline.recording import bed_log_name
 from sim import Scene, Simulation, SimulationError, SineTap
 from tracker.contacts import contact_set
 from tracker.digest import digest
@@ -53,7 +54,7 @@ class BedTask:
 
     @property
     def log_path(self) -> Path:
-        return Path(self.folder) / f"bed-{self.bed:03d}.mcap"
+        return Path(self.folder) / bed_log_name(self.bed)
 
     @property
     def progress_path(self) -> Path:
@@ -116,19 +117,50 @@ def _checkpoint_of(log: Path, tap: int) -> dict:
     raise LogError(f"{log}: no checkpoint of tap {tap} (is the parent bed that far?)")
 
 
-def _resume_prefix(task: BedTask):
-    """Copy the complete taps of a cut log into a new log; return (writer, sim, next tap).
+def run_message(task: BedTask) -> dict:
+    """The /run message that opens the bed's log."""
+    run = {"scene": task.scene.to_dict(), "protocol": task.protocol.to_dict(), "seed": task.scene.seed,
+           "bed": task.bed, "kind": task.kind, "schedule": len(task.schedule)}
+    if task.parent_log is not None:
+        run["start"] = {"log": Path(task.parent_log).name, "tap": task.parent_tap}
+    return run
 
-    None when there is nothing to resume from (no log, or not one complete tap).
-    """
+
+def resumable_log(task: BedTask) -> LogReader | None:
+    """The bed's log to resume from; None when there is none to read (no file, or one cut before
+    its first message). A file that is not this bed's log (foreign, damaged, another bed's or
+    experiment's) raises LogError instead of being replaced or continued: it may be anything of
+    the user's, and continuing another bed's log would give one whose /run message contradicts its
+    taps. The coordinator calls it for every bed before any runs; the damage that only a read of
+    the whole file finds, _resume_prefix finds."""
     log = task.log_path
     if not log.exists():
         return None
     try:
         reader = LogReader(log)
-        raw = list(reader.raw_messages())
-    except LogError:
+    except LogCutAtStart:
         return None
+    except LogError as exc:
+        raise LogError(f"{exc}; move it away before resuming") from None
+    expected = json.loads(S.encode_json(run_message(task)))  # as the log stores it: tuples are lists
+    differ = [key for key in expected if reader.run.get(key) != expected[key]]
+    if differ:
+        raise LogError(f"{log}: its /run message is not bed {task.bed} of this recording (its {differ[0]} "
+                       "differs from the manifest's); move it away before resuming")
+    return reader
+
+
+def _resume_prefix(task: BedTask):
+    """Copy the complete taps of a cut log into a new log; return (writer, sim, next tap), or
+    None when there is nothing to resume from (no log, or not one complete tap)."""
+    log = task.log_path
+    reader = resumable_log(task)
+    if reader is None:
+        return None
+    try:
+        raw = list(reader.raw_messages())
+    except LogError as exc:
+        raise LogError(f"{exc}; move it away before resuming") from None
     ends = [k for k, (topic, _, _) in enumerate(raw) if topic == S.CHECKPOINT]
     if not ends:
         return None
@@ -185,10 +217,7 @@ def _record(task: BedTask, on_tap: Callable[[SavedTap], None] | None,
             on_progress: Callable[[Simulation, int], None] | None) -> BedOutcome:
     p = task.protocol
     scene = task.scene
-    run = {"scene": scene.to_dict(), "protocol": p.to_dict(), "seed": scene.seed, "bed": task.bed,
-           "kind": task.kind, "schedule": len(task.schedule)}
-    if task.parent_log is not None:
-        run["start"] = {"log": Path(task.parent_log).name, "tap": task.parent_tap}
+    run = run_message(task)
     resumed = _resume_prefix(task) if task.resume else None
     saved: list[SavedTap] = []
     t_start = time.perf_counter()

@@ -6,6 +6,7 @@ import shlex
 import shutil
 from pathlib import Path
 
+from pipeline.log_reader import closed_log_taps
 from pipeline.log_schema import program_version
 
 MANIFEST = "manifest.json"
@@ -29,9 +30,11 @@ def prepare(out: Path, force: bool) -> None:
         if not (out / MANIFEST).exists():
             raise RecordingError(f"{out} holds files that are not an arches recording; "
                                  "choose another --out (--force replaces recordings only)")
-        manifest = read_manifest(out)  # one that cannot be read says why
-        if manifest.get("format") != FORMAT:
-            raise RecordingError(f"{out / MANIFEST} is not an arches manifest; choose another --out")
+        # Not read_manifest: --force may replace a recording whose manifest or logs are damaged.
+        try:
+            manifest = manifest_of(out)
+        except RecordingError as exc:  # says why it cannot be read
+            raise RecordingError(f"{exc}; choose another --out") from None
         if not force:
             resume = ("" if manifest.get("status") == "complete" else
                       f"continue it with arches record --resume --out {shlex.quote(str(out))}, or ")
@@ -51,15 +54,74 @@ def write_manifest(out: Path, manifest: dict) -> None:
 
 
 def read_manifest(folder: Path) -> dict:
+    """The manifest of the recording in folder, checked: its beds are well formed, and every bed
+    it calls complete has its whole log there (else replay would make tables without the bed,
+    and a resume, which skips complete beds, would leave it missing).
+
+    Such a bed is refused rather than recorded again: only something outside arches deletes or
+    cuts a finished log (a copy cut short, a file removed), so the whole log most likely still
+    exists where the folder came from; recording it again would hide that the folder is not what
+    the user thinks, and can take hours. The message says how to record it again on purpose.
+    """
+    path = folder / MANIFEST
+    manifest = manifest_of(folder)
+    _check_beds(path, manifest.get("beds"))
+    for bed in manifest["beds"]:
+        if bed["status"] != "complete":
+            continue
+        log = folder / bed["log"]
+        taps = closed_log_taps(log) if log.is_file() else None
+        if taps != bed["taps"]:
+            problem = ("is missing" if not log.is_file() else "is cut short or damaged" if taps is None else
+                       f"holds {taps} complete taps of {bed['taps']}")
+            raise RecordingError(f"{path} calls bed {bed['bed']} complete, but its log {log.name} {problem}: "
+                                 f"copy the log back, or set the bed's status in {MANIFEST} to \"pending\" and "
+                                 "resume to record it again")
+    return manifest
+
+
+def manifest_of(folder: Path) -> dict:
+    """The manifest in folder, checked only as an arches manifest (a JSON object of FORMAT): what
+    deciding whether a folder may be replaced needs, which a damaged recording must not stop."""
+    path = folder / MANIFEST
     try:
-        manifest = json.loads((folder / MANIFEST).read_text())
+        manifest = json.loads(path.read_text())
     except FileNotFoundError:
         raise RecordingError(f"{folder} is not a recording (no {MANIFEST})") from None
     except (OSError, ValueError) as exc:
-        raise RecordingError(f"{folder / MANIFEST} cannot be read: {exc}") from None
+        raise RecordingError(f"{path} cannot be read: {exc}") from None
     if not isinstance(manifest, dict):
-        raise RecordingError(f"{folder / MANIFEST} is not an arches manifest (not a JSON object)")
+        raise RecordingError(f"{path} is not an arches manifest (not a JSON object)")
+    if manifest.get("format") != FORMAT:
+        raise RecordingError(f"{path} is not an arches manifest (its format is not {FORMAT!r})")
     return manifest
+
+
+def _count(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+# What the readers take from each bed's entry (experiment.manifest_entry writes more), and what
+# each must be. A log is a plain name: a manifest must not point at files outside its folder.
+_BED_FIELDS = {
+    "bed": (_count, "a non-negative integer"),
+    "log": (lambda v: isinstance(v, str) and v not in ("", "..") and Path(v).name == v, "a file name"),
+    "status": (lambda v: isinstance(v, str), "a string"),
+    "taps": (_count, "a non-negative integer"),
+}
+
+
+def _check_beds(path: Path, beds) -> None:
+    if not isinstance(beds, list):
+        raise RecordingError(f"{path}: beds must be a list, got {beds!r:.60}")
+    for k, bed in enumerate(beds):
+        if not isinstance(bed, dict):
+            raise RecordingError(f"{path}: beds[{k}] must be a JSON object, got {bed!r:.60}")
+        for key, (valid, what) in _BED_FIELDS.items():
+            if key not in bed:
+                raise RecordingError(f"{path}: beds[{k}] has no {key!r}")
+            if not valid(bed[key]):
+                raise RecordingError(f"{path}: beds[{k}].{key} must be {what}, got {bed[key]!r:.60}")
 
 
 def logs(path: Path) -> list[Path]:
@@ -69,7 +131,7 @@ def logs(path: Path) -> list[Path]:
     if not path.exists():
         raise RecordingError(f"{path}: no such recording or log")
     manifest = read_manifest(path)
-    found = [path / bed["log"] for bed in manifest.get("beds", []) if (path / bed["log"]).exists()]
+    found = [path / bed["log"] for bed in manifest["beds"] if (path / bed["log"]).exists()]
     if not found:
         raise RecordingError(f"{path} holds no bed logs")
     return found

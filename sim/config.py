@@ -2,8 +2,25 @@
 from __future__ import annotations
 
 import dataclasses
+import tomllib
+from pathlib import Path
 
 from sim.errors import ConfigError
+
+
+def read_toml(path: str | Path) -> dict:
+    """The TOML file at path as a dict; a file that cannot be read or parsed is a ConfigError."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path} is not a UTF-8 text file (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
 
 
 def from_table(cls, data, where: str):
@@ -31,3 +48,5 @@ def from_table(cls, data, where: str):
         raise
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{where}: {exc}") from None
+    except ArithmeticError as exc:  # a value so extreme that a derived quantity under- or overflows
+        raise ConfigError(f"{where}: a value is out of range ({exc})") from None

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.config import from_table
+from sim.config import from_table, read_toml
 from sim.errors import ConfigError
 
 # Random sequential addition of disks jams near an area fraction of 0.547 in 2D; asking for
@@ -23,6 +22,9 @@ MAX_FILL_FRACTION = 0.5
 # benchmark) puts 10^7 disks at 6 GB; seeds end up in int64 table columns.
 MAX_PARTICLES = 10_000_000
 MAX_SEED = 2**63 - 1
+# The placement grids the fill region in cells of one d^2, 64 bytes each (sim.placement):
+# 10^8 d^2 is 6.4 GB, four times what MAX_PARTICLES disks need at MAX_FILL_FRACTION.
+MAX_FILL_AREA = 1e8
 
 # A contact must be resolved by at least this many steps: at 10 steps per contact the
 # restitution coefficient is still within a few percent (see tests/test_collisions.py);
@@ -125,6 +127,11 @@ def _validate(scene: Scene) -> None:
         raise ConfigError(f"scene.fill_height = {scene.fill_height} is lower than one disk")
     if scene.max_overlap >= 0.5:
         raise ConfigError(f"scene.max_overlap = {scene.max_overlap} d is not a small overlap (use < 0.5)")
+    cells = (scene.box_width / scene.diameter) * (scene.fill_height / scene.diameter)
+    if cells > MAX_FILL_AREA:
+        raise ConfigError(f"the fill region scene.box_width x scene.fill_height = {scene.box_width:g} x "
+                          f"{scene.fill_height:g} is {cells:.3g} d^2 for d = scene.diameter = {scene.diameter:g}: "
+                          f"more than {MAX_FILL_AREA:.0e}")
     fill_area = (scene.box_width - scene.diameter) * (scene.fill_height - scene.diameter) + 1e-300
     fraction = scene.n_particles * math.pi * scene.radius**2 / fill_area
     if fraction > MAX_FILL_FRACTION:
@@ -198,19 +205,11 @@ def scene_from_dict(data: dict, where: str = "scene") -> Scene:
 
 def load_scene(path: str | Path) -> Scene:
     """Read a scene from a TOML file with a [scene] table (or the keys at top level)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    data = read_toml(path)
     if "scene" in data:
         extra = sorted(set(data) - {"scene"})
         if extra:
-            raise ConfigError(f"unknown table or key {extra[0]!r} in {path}")
+            raise ConfigError(f"unknown table or key {extra[0]!r} in {path} (known: scene)")
         return scene_from_dict(data["scene"], f"[scene] of {path}")
     return scene_from_dict(data, str(path))
 

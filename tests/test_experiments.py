@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from conftest import alive, child_processes
 from pipeline import experiment as E
 from pipeline import log_schema as S
 from pipeline.log_reader import LogError, LogReader
-from pipeline.protocols import Experiment, Protocol, annealing_schedule, load_preset
+from pipeline.protocols import Experiment, Protocol, annealing_schedule, experiment_from_dict, load_preset
 from pipeline.replay import replay_log
 
 SCENE = sim.Scene(n_particles=48, box_width=7.0, fill_height=15.0, seed=3)
@@ -105,6 +106,28 @@ def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     assert not (tmp_path / "rec").exists()
 
 
+@pytest.mark.parametrize("text,message", [
+    # Values whose tap amplitude Gamma / omega^2 overflows or vanishes (omega**2 itself overflows
+    # from 1.34e154): they used to pass validation and fail in the first tap with a traceback.
+    ("[protocol]\nkind = \"taps\"\nconstant_gammas = [1.0]\nomega = 1e300", "makes a tap of Gamma 1 move the box by 0 d"),
+    ("[protocol]\nkind = \"taps\"\nconstant_gammas = [1.0]\nomega = 1.4e154", "move the box by 0 d"),
+    ("[protocol]\nomega = 1e-200", "makes a tap of Gamma 0.0134 move the box by inf d"),
+    ("[protocol]\nomega = 0", "protocol.omega must be positive, got 0.0"),
+    ("[protocol]\nsettle_steps = -5", "protocol.settle_steps must be positive, got -5"),
+    ("[protocol]\nconstant_gammas = [[1.0]]", "constant_gammas must be a list of numbers in x.toml, got [[1.0]]"),
+    # The name is the default folder recordings/NAME: "" made it recordings/ itself, which a
+    # later --force emptied, other recordings included.
+    ('name = ""', "name must be a plain folder name, got ''"),
+    ('name = "../../etc/x"', "name must be a plain folder name"),
+    ('name = "/tmp/elsewhere"', "name must be a plain folder name"),
+    ('name = ".."', "name must be a plain folder name"),
+])
+def test_experiments_the_run_could_not_carry_out_are_refused_up_front(text, message):
+    with pytest.raises(sim.ConfigError) as info:
+        experiment_from_dict(tomllib.loads(text), "x.toml", "x")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
 def test_unknown_preset_and_bad_flags(tmp_path):
     rec = str(tmp_path / "r")
     for args, message in [(("--preset", "slow", "--out", rec), "unknown preset 'slow'"),
@@ -112,9 +135,18 @@ def test_unknown_preset_and_bad_flags(tmp_path):
                           (("--taps", "2", "--gamma", "-1", "--out", rec), "--gamma must be positive"),
                           (("--workers", "0", "--out", rec), "--workers must be at least 1"),
                           (("--resume",), "--resume needs --out"),
-                          (("--resume", "--out", rec), "is not a recording")]:
+                          (("--resume", "--out", rec), "is not a recording"),
+                          # Flags that would otherwise be ignored without a word.
+                          (("--gamma", "2", "--out", rec), "--gamma is the Gamma of --taps: give --taps too"),
+                          (("--scheduler", "tcp://host:1", "--out", rec), "give --executor dask too"),
+                          (("--resume", "--out", rec, "--seed", "3", "--frames-every", "10"),
+                           "drop --seed, --frames-every"),
+                          (("--resume", "--out", rec, "--force"), "--resume keeps the recording and --force replaces it"),
+                          # Checked before the folder is made: a corrected command must not find it taken.
+                          (("--executor", "dask", "--out", rec), "--executor dask needs --scheduler")]:
         out = _cli("record", *args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, (args, out.stderr)
+        assert not Path(rec).exists(), args
 
 
 def test_seeds_of_every_bed_must_fit_int64():
@@ -152,7 +184,7 @@ def test_force_replaces_recordings_only(tmp_path):
     (rec / "manifest.json").write_text(json.dumps(manifest))
     (rec / "bed-000.mcap").write_bytes(b"my own notes, not a log")
     out = _cli("record", "--resume", "--out", str(rec), "--workers", "1", "--quiet")
-    assert out.returncode == 2 and "is not an MCAP log" in out.stderr
+    assert out.returncode == 2 and "not an MCAP file; move it away before resuming" in out.stderr
     assert (rec / "bed-000.mcap").read_bytes() == b"my own notes, not a log"
 
 

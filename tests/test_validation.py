@@ -29,6 +29,11 @@ BAD = {
     "seed beyond int64": ("[scene]\nseed = 100000000000000000000\n", "seed must be below 2^63"),
     "absurd disk count": ("[scene]\nn_particles = 1000000000000\nfill_height = 1e300\n", "is more than 10,000,000"),
     "tilt not a number": ('[scene]\ntilt_degrees = "x"\n', "tilt_degrees must be a number"),
+    # The placement grids the fill region (sim.scene.MAX_FILL_AREA): these reached numpy's
+    # allocator, or a division by the underflowed moment of inertia, with a traceback.
+    "huge box": ("[scene]\nbox_width = 1e308\n", "1e+308 x 100 is inf d^2"),
+    "huge fill height": ("[scene]\nfill_height = 1e308\n", "13.91 x 1e+308 is inf d^2"),
+    "vanishing diameter": ("[scene]\ndiameter = 1e-300\n", "for d = scene.diameter = 1e-300: more than 1e+08"),
 }
 
 
@@ -65,6 +70,27 @@ def test_cli_reports_bad_config_in_one_line(tmp_path, name):
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and BAD[name][1] in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_a_config_that_is_not_text_is_one_line(tmp_path):
+    path = tmp_path / "bin.toml"
+    path.write_bytes(b"\xff\xfe\x00 binary")
+    for command in ("deposit", "record"):
+        out = _arches(command, "--config", str(path), "--out" if command == "record" else "--quiet",
+                      *([str(tmp_path / "rec")] if command == "record" else []))
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert "is not a UTF-8 text file (byte 0)" in out.stderr
+
+
+def test_deposit_takes_an_experiment_file_and_says_when_a_bed_has_no_bulk(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text("name = \"tiny\"\n[scene]\nn_particles = 16\nbox_width = 5.0\nfill_height = 20.0\n"
+                    "[protocol]\nkind = \"taps\"\nconstant_gammas = [1.0]\nconstant_taps = 2\n")
+    out = _arches("deposit", "--config", str(path), "--quiet")
+    assert out.returncode == 0, out.stderr
+    assert "16 disks in a box 5.0 d wide" in out.stdout
+    # Two layers of disks: no bulk band between the base and the surface, so no phi (nan).
+    assert "packing fraction n/a (bed too shallow for the bulk band, see README)" in out.stdout
 
 
 def test_cli_missing_file_and_bad_flags(tmp_path):
