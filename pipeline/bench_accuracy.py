@@ -23,7 +23,9 @@ from pipeline.accuracy import energy_error, restitution_error
 from sim import Scene, max_stable_dt
 from sim.simulation import SETTLE_STEPS
 
-SEEDS = 8
+# 24, not 8: with 8 beds the paired test could not tell dt = 3e-4 from the reference (z: 3.389 +-
+# 0.097 against 3.327 +- 0.050); with 24 it finds phi, z and z_support of 3e-4 shifted (2026-12-18).
+SEEDS = 24
 TAPS = 3
 GAMMA = 2.0
 REFERENCE_DT = 5e-5
@@ -139,7 +141,7 @@ def _ensemble_table(scene: Scene, quick: bool) -> list[dict]:
           f"statistic marked * lies outside the reference's confidence interval; one marked ! differs from "
           f"the reference at the 5% level by a paired t-test over the beds (bed k of every row starts from "
           f"seed k), which, unlike the first mark, allows for the reference's own noise: two rows of the "
-          f"same dt from other seeds would fall outside each other's interval about one time in seven (8 beds). "
+          f"same dt from other seeds would fall outside each other's interval about one time in seven. "
           f"Seconds per tap are those of one of two workers running side by side.")
     print()
     print("| dt | dashpot | steps per tap | s per tap | " + " | ".join(STATISTICS) + " |")

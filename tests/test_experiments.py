@@ -357,8 +357,8 @@ def test_the_fast_preset_is_the_paper_protocol_on_a_longer_step():
 
     fast, paper = load_preset("fast"), load_preset("paper")
     # Only dt and the settle criterion differ, and the criterion is the paper's in time
-    # (10^4 steps of 1e-4); 3333 steps of 3e-4 round it to within 0.01%.
+    # (10^4 steps of 1e-4 = 5000 steps of 2e-4).
     assert replace(fast.protocol, settle_steps=paper.protocol.settle_steps) == paper.protocol
     assert fast.scene == paper.scene.replace(dt=fast.scene.dt) and fast.scene.dt > paper.scene.dt
     assert fast.protocol.settle_steps * fast.scene.dt == pytest.approx(
-        paper.protocol.settle_steps * paper.scene.dt, rel=1e-3)
+        paper.protocol.settle_steps * paper.scene.dt, rel=1e-12)
