@@ -99,7 +99,7 @@ def cmd_record(args) -> int:
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler is the address of a Dask scheduler: give --executor dask too")
     check_executor(args.executor, args.scheduler)  # before the recording folder is made
-    if args.gamma is not None and args.taps is None:
+    if args.gamma is not None and args.taps is None and not args.resume:
         raise UsageError("--gamma is the Gamma of --taps: give --taps too")
     if args.resume:
         given = [flag for flag, value in (("--preset", args.preset), ("--config", args.config),
@@ -114,7 +114,10 @@ def cmd_record(args) -> int:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
         experiment = experiment_of_manifest(out)
-        if all(bed["status"] == "complete" for bed in recording.read_manifest(out)["beds"]):
+        manifest = recording.read_manifest(out)
+        # Status "running" with every bed complete: killed before its last manifest write, which
+        # run_experiment makes (and removes the progress files) when it finds nothing to run.
+        if manifest.get("status") == "complete" and all(bed["status"] == "complete" for bed in manifest["beds"]):
             print(f"arches record: {out} is complete: nothing to resume")
             return 0
     else:

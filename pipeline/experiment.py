@@ -200,8 +200,10 @@ def _pool(executor: str, workers: int, scheduler: str | None):
         # numba's threading layers are not fork-safe: workers start fresh ("spawn").
         return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
                                    initializer=watch_coordinator)
-    from dask.distributed import Client
-
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # installed but broken: find_spec cannot tell
+        raise ExperimentError(f"--executor dask: dask.distributed does not import ({exc})") from None
     try:
         return _DaskPool(Client(scheduler))
     except OSError as exc:  # dask's connection timeout

@@ -18,8 +18,8 @@ from typing import Iterator
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message
-from mcap.stream_reader import CRCValidationError, StreamReader
+from mcap.records import Channel, Chunk, Message
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
 from pipeline import log_schema as S
 from pipeline.protobuf import DecodeError
@@ -58,7 +58,7 @@ def closed_log_taps(path: Path) -> int | None:
         f.seek(0)
         try:
             summary = make_reader(f).get_summary()
-        except _UNREADABLE:
+        except (*_UNREADABLE, OSError, ValueError):  # a damaged footer sends it to any offset
             return None
     if summary is None or summary.statistics is None:
         return None
@@ -78,14 +78,30 @@ def _closed(f) -> bool:
 def _damage(f, start: int) -> str | None:
     """Where the record at start, which does not read, is damaged; None when it is merely cut
     off by the end of the file. It is damaged when its bytes are all there, or when the writer
-    closed the file (a damaged length field can make a record seem to run past the end)."""
+    closed the file (a damaged length field can make a record seem to run past the end). A crash
+    (not a kill) can leave zeros after the last byte that reached the disk: a record whose bytes
+    run into zeros lasting to the end of the file was cut too."""
+    size = os.fstat(f.fileno()).st_size
     f.seek(start)
     head = f.read(_HEAD)
     if len(head) == _HEAD:
         end = start + _HEAD + int.from_bytes(head[1:], "little")
-        if end <= os.fstat(f.fileno()).st_size:
+        if end <= size and _written(f, size) >= end:
             return f"in bytes {start:,} to {end:,}"
     return f"from byte {start:,}" if _closed(f) else None
+
+
+def _written(f, size: int) -> int:
+    """Where the run of zero bytes that ends the file begins (size when it ends otherwise)."""
+    end = size
+    while end > 0:
+        n = min(1 << 16, end)
+        f.seek(end - n)
+        kept = len(f.read(n).rstrip(b"\0"))
+        if kept:
+            return end - n + kept
+        end -= n
+    return 0
 
 
 class LogReader:
@@ -118,11 +134,14 @@ class LogReader:
         """(topic, log_time, undecoded bytes) in file order, up to the end or the cut."""
         channels: dict[int, str] = {}
         with open(self.path, "rb") as f:
-            records = StreamReader(f, validate_crcs=True).records
+            # Chunks whole, opened here: the file position is then taken once per chunk, not per
+            # message (tell() is a system call: +22% per message when taken for each).
+            records = StreamReader(f, validate_crcs=True, emit_chunks=True).records
             while True:
                 start = max(f.tell(), len(MCAP_MAGIC))  # where the record about to be read begins
                 try:
                     record = next(records)
+                    inner = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else (record,)
                 except StopIteration:
                     return
                 except _UNREADABLE as exc:
@@ -132,12 +151,13 @@ class LogReader:
                                        f"merely cut short ({str(exc) or type(exc).__name__})") from None
                     self.truncated = True
                     return
-                if isinstance(record, Channel):
-                    channels[record.id] = record.topic
-                elif isinstance(record, Message):
-                    topic = channels.get(record.channel_id)
-                    if topic in S.TOPICS:
-                        yield topic, record.log_time, record.data
+                for record in inner:
+                    if isinstance(record, Channel):
+                        channels[record.id] = record.topic
+                    elif isinstance(record, Message):
+                        topic = channels.get(record.channel_id)
+                        if topic in S.TOPICS:
+                            yield topic, record.log_time, record.data
 
     def decode(self, topic: str, data: bytes):
         return self._decode(topic, data)

@@ -113,7 +113,7 @@ def _validate(p: Protocol) -> None:
         raise ConfigError(f"protocol asks for more than {MAX_TAPS:,} taps of one bed "
                           "(check constant_taps, cycles and gamma_max / delta_gamma)")
     # A tap moves the box by A = Gamma / omega^2 over pi / omega: both must be ordinary numbers.
-    square = p.omega * p.omega  # as pipeline.record computes A (** raises where * gives inf)
+    square = p.omega * p.omega  # * gives inf where pipeline.record's ** would raise: refused here
     ramp = (p.delta_gamma, p.gamma_max) if p.kind == "annealing" else ()
     for g in (*ramp, *p.constant_gammas) if p.kind != "deposit" else ():
         amplitude = g / square if square > 0 else math.inf
@@ -186,10 +186,6 @@ class Experiment:
     name: str = "experiment"
 
     def __post_init__(self):
-        # The name is the default recording folder, recordings/NAME: one path component, so that a
-        # name can neither point elsewhere nor be recordings/ itself (which --force would empty).
-        if not isinstance(self.name, str) or self.name in ("", ".", "..") or "/" in self.name or "\0" in self.name:
-            raise ConfigError(f"the experiment's name must be a plain folder name, got {self.name!r}")
         if self.scene.seed + self.protocol.beds - 1 > MAX_SEED:
             raise ConfigError(f"the beds' seeds {self.scene.seed} .. {self.scene.seed + self.protocol.beds - 1} "
                               "do not fit in 0 .. 2^63 - 1")
@@ -215,7 +211,14 @@ def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
 
 def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
-    return experiment_from_dict(read_toml(path), str(path), path.stem)
+    experiment = experiment_from_dict(read_toml(path), str(path), path.stem)
+    # The name of a new experiment is its default folder, recordings/NAME: one path component,
+    # so that it can neither point elsewhere nor be recordings/ itself (which --force would
+    # empty). Checked here, not in Experiment: a recording made before keeps its name.
+    name = experiment.name
+    if name in ("", ".", "..") or "/" in name or "\0" in name:
+        raise ConfigError(f"the name in {path} must be a plain folder name, got {name!r}")
+    return experiment
 
 
 def load_preset(name: str) -> Experiment:

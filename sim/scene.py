@@ -23,7 +23,7 @@ MAX_FILL_FRACTION = 0.5
 MAX_PARTICLES = 10_000_000
 MAX_SEED = 2**63 - 1
 # The placement grids the fill region in cells of one d^2, 64 bytes each (sim.placement):
-# 10^8 d^2 is 6.4 GB, four times what MAX_PARTICLES disks need at MAX_FILL_FRACTION.
+# 10^8 d^2 is 6.4 GB, about six times the area MAX_PARTICLES disks need at MAX_FILL_FRACTION.
 MAX_FILL_AREA = 1e8
 
 # A contact must be resolved by at least this many steps: at 10 steps per contact the

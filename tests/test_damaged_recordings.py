@@ -77,8 +77,9 @@ def test_a_garbage_manifest_is_refused_by_every_reader(rec, beds, message):
 
 
 def test_a_garbage_manifest_is_one_line_on_the_command_line(rec):
-    for (beds, message), command in zip(GARBAGE, (["replay", str(rec)], ["view", str(rec)],
-                                                  ["record", "--resume", "--out", str(rec), "--workers", "1"])):
+    commands = (["replay", str(rec)], ["view", str(rec)], ["record", "--resume", "--out", str(rec), "--workers", "1"])
+    for k, (beds, message) in enumerate(GARBAGE):  # every case, the commands in turn
+        command = commands[k % len(commands)]
         _edit_manifest(rec, lambda m, beds=beds: m.update(beds=beds))
         _refused(_cli(*command), "manifest.json", message)
 
@@ -187,3 +188,19 @@ def test_resuming_a_complete_recording_says_there_is_nothing_to_do(rec):
     out = _cli("record", "--resume", "--out", str(rec), "--workers", "1")
     assert out.returncode == 0 and out.stdout.strip() == f"arches record: {rec} is complete: nothing to resume"
     assert {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()} == before
+
+
+def test_a_garbage_footer_is_one_line_and_a_crash_cut_is_cut_short(rec, tmp_path):
+    log = rec / "bed-000.mcap"
+    whole = log.read_bytes()
+    # The footer's summary_start (bytes 9-17 of the 29-byte footer before the closing magic):
+    # mcap's summary reader then seeks anywhere (OSError or ValueError, formerly a traceback).
+    broken = bytearray(whole)
+    broken[len(whole) - 8 - 29 + 16] ^= 0x7F
+    log.write_bytes(bytes(broken))
+    _refused(_cli("replay", str(rec)), "calls bed 0 complete", "bed-000.mcap is cut short or damaged")
+    # A crash, unlike a kill, can leave zeros after the last byte that reached the disk.
+    crashed = tmp_path / "crashed.mcap"
+    crashed.write_bytes(whole[:len(whole) * 2 // 3] + bytes(5000))
+    result = replay_log(crashed)
+    assert result.truncated and 0 < len(result.taps) < 3

@@ -16,7 +16,8 @@ from conftest import alive, child_processes
 from pipeline import experiment as E
 from pipeline import log_schema as S
 from pipeline.log_reader import LogError, LogReader
-from pipeline.protocols import Experiment, Protocol, annealing_schedule, experiment_from_dict, load_preset
+from pipeline.protocols import (Experiment, Protocol, annealing_schedule, experiment_from_dict, load_experiment,
+                                load_preset)
 from pipeline.replay import replay_log
 
 SCENE = sim.Scene(n_particles=48, box_width=7.0, fill_height=15.0, seed=3)
@@ -114,18 +115,25 @@ def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     ("[protocol]\nomega = 1e-200", "makes a tap of Gamma 0.0134 move the box by inf d"),
     ("[protocol]\nomega = 0", "protocol.omega must be positive, got 0.0"),
     ("[protocol]\nsettle_steps = -5", "protocol.settle_steps must be positive, got -5"),
-    ("[protocol]\nconstant_gammas = [[1.0]]", "constant_gammas must be a list of numbers in x.toml, got [[1.0]]"),
+    ("[protocol]\nconstant_gammas = [[1.0]]", "x.toml, got [[1.0]]"),
     # The name is the default folder recordings/NAME: "" made it recordings/ itself, which a
     # later --force emptied, other recordings included.
-    ('name = ""', "name must be a plain folder name, got ''"),
-    ('name = "../../etc/x"', "name must be a plain folder name"),
-    ('name = "/tmp/elsewhere"', "name must be a plain folder name"),
-    ('name = ".."', "name must be a plain folder name"),
+    ('name = ""', "x.toml must be a plain folder name, got ''"),
+    ('name = "../../etc/x"', "must be a plain folder name, got '../../etc/x'"),
+    ('name = "/tmp/elsewhere"', "must be a plain folder name"),
+    ('name = ".."', "must be a plain folder name, got '..'"),
 ])
-def test_experiments_the_run_could_not_carry_out_are_refused_up_front(text, message):
+def test_experiments_the_run_could_not_carry_out_are_refused_up_front(tmp_path, text, message):
+    path = tmp_path / "x.toml"
+    path.write_text(text)
     with pytest.raises(sim.ConfigError) as info:
-        experiment_from_dict(tomllib.loads(text), "x.toml", "x")
+        load_experiment(path)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_recording_made_before_names_were_checked_keeps_its_name():
+    # Its folder is --out, so the name is only a label: a resume must not refuse it.
+    assert experiment_from_dict(tomllib.loads('name = "runs/tiny"'), "manifest.json", "x").name == "runs/tiny"
 
 
 def test_unknown_preset_and_bad_flags(tmp_path):
