@@ -113,8 +113,8 @@ def cmd_record(args) -> int:
         if not args.out:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
-        experiment = experiment_of_manifest(out)
-        manifest = recording.read_manifest(out)
+        experiment = experiment_of_manifest(out)  # checks the manifest and every complete bed's log
+        manifest = recording.manifest_of(out)
         # Status "running" with every bed complete: killed before its last manifest write, which
         # run_experiment makes (and removes the progress files) when it finds nothing to run.
         if manifest.get("status") == "complete" and all(bed["status"] == "complete" for bed in manifest["beds"]):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from sim import ConfigError, Scene
+from sim import ConfigError, Scene, SineTap
 from sim.config import from_table, read_toml
 from sim.scene import MAX_SEED, scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
@@ -54,7 +54,11 @@ class Protocol:
     omega: float = 2.0
 
     def __post_init__(self):
-        object.__setattr__(self, "constant_gammas", tuple(float(g) for g in self.constant_gammas))
+        gammas = self.constant_gammas
+        if not isinstance(gammas, (list, tuple)) or any(isinstance(g, bool) or not isinstance(g, (int, float))
+                                                         for g in gammas):
+            raise ConfigError(f"protocol.constant_gammas must be a list of numbers, got {gammas!r}")
+        object.__setattr__(self, "constant_gammas", tuple(float(g) for g in gammas))
         _validate(self)
 
     def to_dict(self) -> dict:
@@ -112,12 +116,16 @@ def _validate(p: Protocol) -> None:
     if p.kind != "deposit" and _taps_per_bed(p) > MAX_TAPS:
         raise ConfigError(f"protocol asks for more than {MAX_TAPS:,} taps of one bed "
                           "(check constant_taps, cycles and gamma_max / delta_gamma)")
-    # A tap moves the box by A = Gamma / omega^2 over pi / omega: both must be ordinary numbers.
-    square = p.omega * p.omega  # * gives inf where pipeline.record's ** would raise: refused here
+    # Each tap is SineTap.from_gamma(Gamma, omega), as pipeline.record makes it: its amplitude
+    # Gamma / omega^2 and its half period pi / omega must be ordinary numbers.
     ramp = (p.delta_gamma, p.gamma_max) if p.kind == "annealing" else ()
     for g in (*ramp, *p.constant_gammas) if p.kind != "deposit" else ():
-        amplitude = g / square if square > 0 else math.inf
-        if not (0 < amplitude < math.inf and 0 < math.pi / p.omega < math.inf):
+        try:
+            tap = SineTap.from_gamma(g, 0.0, p.omega)
+            amplitude, ok = tap.amplitude, 0 < tap.amplitude < math.inf and 0 < tap.t_end < math.inf
+        except (OverflowError, ZeroDivisionError):
+            amplitude, ok = (math.inf if p.omega < 1 else 0.0), False
+        if not ok:
             raise ConfigError(f"protocol.omega = {p.omega!r} makes a tap of Gamma {g:g} move the box by "
                               f"{amplitude:g} d: use an omega near the paper's 2")
 
@@ -201,10 +209,6 @@ def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
     scene = scene_from_dict(data.get("scene", {}), f"[scene] of {where}")
     # A file without [protocol] describes one deposit, not the paper's hours-long annealing.
     table = data.get("protocol", {"kind": "deposit", "constant_gammas": []})
-    if isinstance(table, dict):
-        gammas = table.get("constant_gammas", [])
-        if not isinstance(gammas, list) or any(isinstance(g, bool) or not isinstance(g, (int, float)) for g in gammas):
-            raise ConfigError(f"protocol.constant_gammas must be a list of numbers in {where}, got {gammas!r}")
     protocol = from_table(Protocol, table, f"[protocol] of {where}")
     return Experiment(scene, protocol, str(data.get("name", name)))
 

@@ -141,13 +141,17 @@ def resumable_log(task: BedTask) -> LogReader | None:
     except LogCutAtStart:
         return None
     except LogError as exc:
-        raise LogError(f"{exc}; move it away before resuming") from None
+        raise _not_resumable(exc) from None
     expected = json.loads(S.encode_json(run_message(task)))  # as the log stores it: tuples are lists
     differ = [key for key in expected if reader.run.get(key) != expected[key]]
     if differ:
-        raise LogError(f"{log}: its /run message is not bed {task.bed} of this recording (its {differ[0]} "
-                       "differs from the manifest's); move it away before resuming")
+        raise _not_resumable(f"{log}: its /run message is not bed {task.bed} of this recording (its {differ[0]} "
+                             "differs from the manifest's)")
     return reader
+
+
+def _not_resumable(why) -> LogError:
+    return LogError(f"{why}; move it away before resuming")
 
 
 def _resume_prefix(task: BedTask):
@@ -160,7 +164,7 @@ def _resume_prefix(task: BedTask):
     try:
         raw = list(reader.raw_messages())
     except LogError as exc:
-        raise LogError(f"{exc}; move it away before resuming") from None
+        raise _not_resumable(exc) from None
     ends = [k for k, (topic, _, _) in enumerate(raw) if topic == S.CHECKPOINT]
     if not ends:
         return None
@@ -248,15 +252,15 @@ def _record(task: BedTask, on_tap: Callable[[SavedTap], None] | None,
                 status = f"stopped at tap {spec.tap}: the coordinating process is gone"
                 break
             t0 = time.perf_counter()
-            amplitude = spec.gamma / p.omega**2
+            tap = SineTap.from_gamma(spec.gamma, t_start=sim.time, omega=p.omega)
             writer.tap(sim.time, event="started", tap=spec.tap, phase=spec.phase, branch=spec.branch,
-                       cycle=spec.cycle, gamma=spec.gamma, amplitude=amplitude, step=sim.step, time=sim.time)
+                       cycle=spec.cycle, gamma=spec.gamma, amplitude=tap.amplitude, step=sim.step, time=sim.time)
             start_step = sim.step
             if spec.phase == "start":
                 settled = True  # the parent's settled configuration, taken as it is
             else:
                 if spec.gamma > 0:
-                    sim.set_box_motion(SineTap(amplitude=amplitude, t_start=sim.time, omega=p.omega))
+                    sim.set_box_motion(tap)
 
                 def progress(s: Simulation, tap=spec.tap):
                     if _coordinator_gone():
@@ -277,7 +281,7 @@ def _record(task: BedTask, on_tap: Callable[[SavedTap], None] | None,
                     break
                 sim.set_box_motion(None)
                 settled = result.settled
-            entry = _save(writer, sim, spec, amplitude, settled, sim.step - start_step)
+            entry = _save(writer, sim, spec, tap.amplitude, settled, sim.step - start_step)
             entry.wall_seconds = time.perf_counter() - t0
             saved.append(entry)
             _write_progress(task, spec.tap + 1, entry, t_start)

@@ -115,7 +115,8 @@ def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     ("[protocol]\nomega = 1e-200", "makes a tap of Gamma 0.0134 move the box by inf d"),
     ("[protocol]\nomega = 0", "protocol.omega must be positive, got 0.0"),
     ("[protocol]\nsettle_steps = -5", "protocol.settle_steps must be positive, got -5"),
-    ("[protocol]\nconstant_gammas = [[1.0]]", "x.toml, got [[1.0]]"),
+    ("[protocol]\nconstant_gammas = [[1.0]]", "constant_gammas must be a list of numbers, got [[1.0]]"),
+    ('[protocol]\nconstant_gammas = "1.0"', "constant_gammas must be a list of numbers, got '1.0'"),
     # The name is the default folder recordings/NAME: "" made it recordings/ itself, which a
     # later --force emptied, other recordings included.
     ('name = ""', "x.toml must be a plain folder name, got ''"),
