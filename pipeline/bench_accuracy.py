@@ -173,14 +173,24 @@ def _plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    # A line joins the rows of one dashpot velocity in order of dt; the half-step row, of another
+    # scheme, is drawn as its own marks (joined in table order, it zigzagged through the others).
+    predicted = sorted((r for r in rows[1:] if r["dashpot"] == "predicted"), key=lambda r: r["dt"])
+    others = [r for r in rows[1:] if r["dashpot"] != "predicted"]
     for name in ("phi", "z", "z_support", "arches_per_disk"):
-        pts = [(r["seconds_per_tap"], max(r["error"][name], 1e-6)) for r in rows[1:]]
-        ax.plot(*zip(*pts), "o-", label=name)
+        line, = ax.plot([r["seconds_per_tap"] for r in predicted],
+                        [max(r["error"][name], 1e-6) for r in predicted], "o-", label=name)
+        if others:
+            ax.plot([r["seconds_per_tap"] for r in others], [max(r["error"][name], 1e-6) for r in others],
+                    "s", color=line.get_color(), fillstyle="none")
+        # What the reference itself cannot resolve: its 95% half-width, relative to its mean.
+        mean, half = rows[0]["stats"][name]
+        ax.axhline(half / abs(mean), color=line.get_color(), linestyle=":", linewidth=1)
     for r in rows[1:]:
         ax.annotate(f"{r['dt']:g}{' half' if r['dashpot'] == 'half_step' else ''}",
                     (r["seconds_per_tap"], max(r["error"]["phi"], 1e-6)), fontsize=7)
     ax.set_xlabel("seconds per tap (one of two workers)")
-    ax.set_ylabel(f"relative difference from dt = {rows[0]['dt']:g}")
+    ax.set_ylabel(f"relative difference from dt = {rows[0]['dt']:g}\n(dotted: its 95% half-width)")
     ax.set_yscale("log")
     ax.legend(fontsize=8)
     fig.tight_layout()

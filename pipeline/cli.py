@@ -98,7 +98,7 @@ def cmd_record(args) -> int:
         raise UsageError(f"--workers must be at least 1, got {workers}")
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler is the address of a Dask scheduler: give --executor dask too")
-    check_executor(args.executor, args.scheduler)  # before the recording folder is made
+    check_executor(args.executor, args.scheduler)
     if args.gamma is not None and args.taps is None and not args.resume:
         raise UsageError("--gamma is the Gamma of --taps: give --taps too")
     if args.resume:
@@ -148,6 +148,10 @@ def cmd_record(args) -> int:
             experiment = Experiment(experiment.scene, replace(experiment.protocol, frames_every=args.frames_every),
                                     experiment.name)
         out = Path(args.out) if args.out else Path("recordings") / experiment.name
+    # Last of the checks, since it may wait for dask's connection timeout; before the folder is
+    # made or replaced, so that an unreachable scheduler changes nothing.
+    check_executor(args.executor, args.scheduler, reach=True)
+    if not args.resume:
         recording.prepare(out, args.force)
     say = (lambda *a, **k: None) if args.quiet else print
     p = experiment.protocol
@@ -390,7 +394,9 @@ def _run(argv: list[str] | None) -> int:
     from sim import ConfigError, SimulationError
 
     try:
-        args = build_parser().parse_args(argv)
+        args, extra = build_parser().parse_known_args(argv)
+        if extra:  # parse_args would leave these to the top parser, whose help does not list them
+            raise UsageError(f"unrecognized arguments: {' '.join(extra)} (see arches {args.command} --help)")
         return args.func(args)
     except (UsageError, ConfigError, SimulationError, LogError, RecordingError, ExperimentError,
             PositionsError, ReportError) as exc:

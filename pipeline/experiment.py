@@ -183,8 +183,10 @@ def _eta(projected: float | None) -> str:
     return f"{projected / 60:.1f} min" if projected >= 60 else f"{projected:.0f} s"
 
 
-def check_executor(executor: str, scheduler: str | None) -> None:
-    """What _pool needs of the executor and scheduler that can be known before anything runs."""
+def check_executor(executor: str, scheduler: str | None, reach: bool = False) -> None:
+    """What _pool needs of the executor and scheduler that can be known before anything runs;
+    with reach, a Dask scheduler is also connected to once (the CLI does so before it makes the
+    recording folder, or replaces one with --force, so that an unreachable one changes nothing)."""
     if executor not in ("local", "dask"):
         raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
     if executor == "dask":
@@ -192,6 +194,19 @@ def check_executor(executor: str, scheduler: str | None) -> None:
             raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'")
         if not scheduler:
             raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+        if reach:
+            _dask_client(scheduler).close()
+
+
+def _dask_client(scheduler: str):
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # installed but broken: find_spec cannot tell
+        raise ExperimentError(f"--executor dask: dask.distributed does not import ({exc})") from None
+    try:
+        return Client(scheduler)
+    except OSError as exc:  # dask's connection timeout
+        raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
 
 
 def _pool(executor: str, workers: int, scheduler: str | None):
@@ -200,14 +215,7 @@ def _pool(executor: str, workers: int, scheduler: str | None):
         # numba's threading layers are not fork-safe: workers start fresh ("spawn").
         return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
                                    initializer=watch_coordinator)
-    try:
-        from dask.distributed import Client
-    except ImportError as exc:  # installed but broken: find_spec cannot tell
-        raise ExperimentError(f"--executor dask: dask.distributed does not import ({exc})") from None
-    try:
-        return _DaskPool(Client(scheduler))
-    except OSError as exc:  # dask's connection timeout
-        raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    return _DaskPool(_dask_client(scheduler))
 
 
 class _DaskPool:

@@ -26,10 +26,12 @@ from pipeline.protobuf import DecodeError
 
 # What a stream cut or damaged at an arbitrary byte raises: a short read, a record that runs
 # past the end, a chunk whose compressed bytes stop early or do not decompress, a CRC that does
-# not match, a name that is not UTF-8, a length too large to read. Which of the two it was, the
-# file's bytes tell (_damage).
+# not match, a name that is not UTF-8, a length too large to read (OverflowError; MemoryError
+# when a chunk's inner length is damaged: mcap then allocates what it says, up to 2^64 bytes,
+# and the reader holds no more than a chunk otherwise). Which of the two it was, the file's
+# bytes tell (_damage).
 _UNREADABLE = (McapError, struct.error, EOFError, zstandard.ZstdError, CRCValidationError, UnicodeDecodeError,
-               OverflowError)
+               OverflowError, MemoryError)
 
 
 class LogError(ValueError):
@@ -147,8 +149,10 @@ class LogReader:
                 except _UNREADABLE as exc:
                     where = _damage(f, start)
                     if where is not None:
+                        reason = ("a length in it is too large to read" if isinstance(exc, MemoryError)
+                                  else str(exc) or type(exc).__name__)
                         raise LogError(f"{self.path}: damaged {where} of {os.fstat(f.fileno()).st_size:,}, not "
-                                       f"merely cut short ({str(exc) or type(exc).__name__})") from None
+                                       f"merely cut short ({reason})") from None
                     self.truncated = True
                     return
                 for record in inner:

@@ -194,9 +194,25 @@ class Experiment:
     name: str = "experiment"
 
     def __post_init__(self):
-        if self.scene.seed + self.protocol.beds - 1 > MAX_SEED:
-            raise ConfigError(f"the beds' seeds {self.scene.seed} .. {self.scene.seed + self.protocol.beds - 1} "
+        scene, p = self.scene, self.protocol
+        if scene.seed + p.beds - 1 > MAX_SEED:
+            raise ConfigError(f"the beds' seeds {scene.seed} .. {scene.seed + p.beds - 1} "
                               "do not fit in 0 .. 2^63 - 1")
+        if scene.gravity <= 0.0:
+            raise ConfigError(f"scene.gravity = {scene.gravity:g}: an experiment needs weight, without it no "
+                              "deposit or tap ever settles (each would run to max_tap_steps)")
+        # At its fastest the base moves Gamma / omega per unit time; a step that moves it by
+        # max_overlap or more drives any disk it meets beyond the overlap limit at once, so the
+        # run would stop in its first tap with an overlap error.
+        gammas = (p.gamma_max,) if p.kind == "annealing" else ()
+        for g in (*gammas, *p.constant_gammas) if p.kind != "deposit" else ():
+            shift = SineTap.from_gamma(g, 0.0, p.omega).amplitude * p.omega * scene.dt
+            if shift >= scene.max_overlap * scene.diameter:
+                raise ConfigError(f"a tap of Gamma {g:g} moves the base {shift / scene.diameter:.3g} d in one step "
+                                  f"of dt = {scene.dt:g} at its fastest, at least scene.max_overlap = "
+                                  f"{scene.max_overlap:g} d: the first disk it meets would overlap beyond the "
+                                  f"limit (Gamma below {scene.max_overlap * scene.diameter * p.omega / scene.dt:.3g} "
+                                  "at this dt and omega)")
 
     def to_dict(self) -> dict:
         return {"name": self.name, "scene": self.scene.to_dict(), "protocol": self.protocol.to_dict()}

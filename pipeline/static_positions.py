@@ -35,8 +35,11 @@ def read_positions(path: Path, diameter: float) -> tuple[np.ndarray, np.ndarray]
     try:
         table = pq.read_table(path) if path.suffix == ".parquet" else pacsv.read_csv(path)
     except (pa.ArrowInvalid, OSError) as exc:
+        reason = str(exc).splitlines()[0]
+        if "\ufffd" in reason or not reason.isprintable():  # arrow quotes the row it stopped at: from a binary file, raw bytes
+            reason = "it is not text"
         raise PositionsError(f"{path}: not a readable {'parquet' if path.suffix == '.parquet' else 'CSV'} file "
-                             f"({str(exc).splitlines()[0]})") from None
+                             f"({reason})") from None
     missing = [c for c in ("x", "y") if c not in table.column_names]
     if missing:
         raise PositionsError(f"{path}: missing column {missing[0]!r} (columns: {', '.join(table.column_names)})")

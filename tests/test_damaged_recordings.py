@@ -107,6 +107,20 @@ def test_a_corrupted_log_is_damaged_not_cut_short(rec, tmp_path):
     assert result.truncated and 1 <= len(result.taps) < 3 and result.ok
 
 
+def test_a_damaged_length_inside_a_chunk_is_damage_not_out_of_memory(rec, tmp_path):
+    # A chunk's records length (after opcode, length, two times, uncompressed size and CRC, and
+    # the compression name) made 2^40 times larger: mcap allocates what it says, which raised
+    # MemoryError and read as "out of memory" on the command line.
+    log = rec / "bed-000.mcap"
+    data = bytearray(log.read_bytes())
+    start = data.index(b"\x06", 8)  # the first chunk record (opcode 6) after the header
+    assert data[start + 1 + 8 + 16 + 8 + 4:start + 1 + 8 + 16 + 8 + 4 + 8] == b"\x04\0\0\0zstd"
+    data[start + 1 + 8 + 16 + 8 + 4 + 8 + 5] ^= 0x0F
+    log.write_bytes(data)
+    out = _cli("replay", str(rec))
+    _refused(out, "damaged in bytes", "a length in it is too large to read")
+
+
 @pytest.mark.parametrize("damage", ["deleted", "cut"])
 def test_a_finished_bed_without_its_whole_log_is_refused(rec, damage):
     log = rec / "bed-001.mcap"

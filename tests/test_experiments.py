@@ -123,6 +123,13 @@ def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     ('name = "../../etc/x"', "must be a plain folder name, got '../../etc/x'"),
     ('name = "/tmp/elsewhere"', "must be a plain folder name"),
     ('name = ".."', "must be a plain folder name, got '..'"),
+    # Gamma 1e300 passed and failed in the first tap with an overlap; 2000 is the bound at the
+    # paper's dt and omega (0.1 d * 2 / 1e-4), 2100 just beyond it, the ramp's gamma_max too.
+    ("[protocol]\nkind = \"taps\"\nconstant_gammas = [1e300]", "a tap of Gamma 1e+300 moves the base 5e+295 d"),
+    ("[protocol]\nkind = \"taps\"\nconstant_gammas = [2100.0]", "moves the base 0.105 d in one step"),
+    ("[protocol]\ngamma_max = 2100.0\ndelta_gamma = 100.0\nconstant_gammas = []", "(Gamma below 2e+03"),
+    # Without weight a deposit never settles: each bed ran max_tap_steps and said "NOT settled".
+    ("[scene]\ngravity = 0.0", "scene.gravity = 0: an experiment needs weight"),
 ])
 def test_experiments_the_run_could_not_carry_out_are_refused_up_front(tmp_path, text, message):
     path = tmp_path / "x.toml"
@@ -156,6 +163,23 @@ def test_unknown_preset_and_bad_flags(tmp_path):
         out = _cli("record", *args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, (args, out.stderr)
         assert not Path(rec).exists(), args
+
+
+def test_an_unreachable_dask_scheduler_changes_nothing(tmp_path):
+    # It was reached only once the folder was made: a retry then found it taken, and with
+    # --force the recording it was to replace was already gone.
+    rec, config = tmp_path / "rec", tmp_path / "tiny.toml"
+    config.write_text("[scene]\nn_particles = 16\nbox_width = 5.0\nfill_height = 20.0\n")
+    assert _cli("record", "--taps", "1", "--config", str(config), "--out", str(rec), "--quiet").returncode == 0
+    before = {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()}
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}  # not dask's 30 s
+    for target in (rec, tmp_path / "new"):
+        out = _cli("record", "--taps", "1", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1",
+                   "--out", str(target), "--force", env=env)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert "cannot reach the Dask scheduler at tcp://127.0.0.1:1" in out.stderr, out.stderr
+    assert {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()} == before
+    assert not (tmp_path / "new").exists()
 
 
 def test_seeds_of_every_bed_must_fit_int64():

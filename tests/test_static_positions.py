@@ -48,10 +48,12 @@ def test_parquet_input_with_diameters(tmp_path):
     ("x,y\n-3.0,0.5\n", "left of the left wall"),
     ("x,y\n5.0,-2.0\n", "below the base"),
     ("x,y\n", "no disks"),
+    # Arrow quotes the row it stopped at, which went to the terminal as raw bytes.
+    (b"x,y\n1.0,0.5\n\xff\xfe,\x00\x01,\x80\x1b[2J\n", "not a readable CSV file (it is not text)"),
 ])
 def test_bad_positions_are_one_clear_line(tmp_path, text, message):
     path = tmp_path / "bad.csv"
-    path.write_text(text)
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
     out = _cli(str(path), "--box-width", "10", "--out", str(tmp_path / "res"))
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
