@@ -25,6 +25,8 @@ class UsageError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse would print the usage block too: keep it to one line
+        if message.endswith("expected one argument"):  # what argparse says of --taps -1:2, too
+            message += " (a value that starts with '-' is written --flag=VALUE)"
         raise UsageError(f"{message} (see {self.prog} --help)")
 
 

@@ -100,6 +100,7 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
                            (("frobnicate",), "invalid choice"),
                            # The subcommand's help lists its flags; the top one pointed at arches --help.
                            (("replay", "x", "--bogus"), "unrecognized arguments: --bogus (see arches replay --help)"),
+                           (("view", "x", "--taps", "-1:2"), "is written --flag=VALUE"),
                            (("bench", "--compare", str(tmp_path)), "is not an arches checkout")]:
         out = _arches(*args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and expected in out.stderr, out.stderr
