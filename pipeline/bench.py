@@ -196,21 +196,27 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
 
 
 # The features' differences are a few percent: more rounds than elsewhere steady the best of them.
-ROUNDS_FEATURES = 5
+# Paired chunks, as in bench_compare: each round runs every variant for one chunk, in an order
+# that rotates from round to round, and a variant's figure is the median over rounds of its
+# speed against "everything" in the same round, so that the machine's slow spells, which swing
+# best-of-N timings by tens of percent on this VM, hit both sides of each ratio alike.
+ROUNDS_FEATURES, QUICK_ROUNDS_FEATURES = 60, 5
+CHUNK_FEATURES = 1000
 
 
 def bench_features(scene: Scene, quick: bool) -> None:
-    """Steps/s of the dense bed with each feature on and off, interleaved, best of three.
+    """Speed of the dense bed with each feature on and off, against everything on, in paired chunks.
 
     Off is the kernel variant compiled without the feature (sim.step.kernel_for): the code is
     not there, so "off" is the build without it by construction. For friction the same scene
     (mu = 0) also runs through the variant with friction compiled in, which shows what a
     run-time branch would have cost. The box motion stays a run-time branch, evaluated once
-    per step: a tap of amplitude 0 runs that code path on the same bed.
+    per step: a tap of amplitude 0 runs that code path on the same bed. A second copy of
+    "everything" gives the harness's own spread.
     """
     from sim import step as kernel
 
-    steps = 5000 if quick else 20000
+    rounds = QUICK_ROUNDS_FEATURES if quick else ROUNDS_FEATURES
     bed = Simulation.random(scene)
     deposit(bed)
     everything = kernel.Features(events=True)
@@ -228,8 +234,10 @@ def bench_features(scene: Scene, quick: bool) -> None:
 
     moving = variant(everything)
     moving.set_box_motion(SineTap(amplitude=0.0, t_start=moving.time, omega=1e-9))  # moving, at y = 0
+    base, copy = "everything (friction, rotation, supports, events)", "everything, a second copy (the harness's own spread)"
     sims = {
-        "everything (friction, rotation, supports, events)": variant(everything),
+        base: variant(everything),
+        copy: variant(everything),
         "no events": variant(without(events=False)),
         "no supports, no events": variant(without(supports=False, events=False)),
         "no rotation": variant(without(rotation=False), rotation=False),
@@ -240,25 +248,39 @@ def bench_features(scene: Scene, quick: bool) -> None:
             variant(kernel.Features(friction=False, rotation=False, supports=False, events=False),
                     mu=0.0, rotation=False),
     }
-    rates = {name: 0.0 for name in sims}
-    for _ in range(ROUNDS_FEATURES):
-        for name, s in sims.items():
-            rates[name] = max(rates[name], _rate(s, steps, 1))
-            s.take_events()
-    base = rates["everything (friction, rotation, supports, events)"]
-    print(f"Dense settled bed ({scene.n_particles} disks), best of {ROUNDS_FEATURES} interleaved runs of {steps} steps per row, in CPU time; "
-          "each row is its own compiled kernel variant unless it says otherwise.")
+    names = list(sims)
+    seconds = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names[r % len(names):] + names[:r % len(names)]:
+            t0 = time.process_time()
+            sims[name].run(CHUNK_FEATURES)
+            seconds[name].append(time.process_time() - t0)
+            sims[name].take_events()
+    speed = {name: sorted(b / t for b, t in zip(seconds[base], seconds[name])) for name in names}
+
+    def median(values):
+        return float(np.median(values))
+
+    print(f"Dense settled bed ({scene.n_particles} disks), {rounds} rounds of {CHUNK_FEATURES} steps per row, "
+          "in CPU time; each round runs every row once, in an order that turns by one row per round. "
+          "Speed against everything: the median over rounds of (everything's seconds / the row's) in the "
+          "same round; the middle half of those ratios beside it. Each row is its own compiled kernel "
+          "variant unless it says otherwise.")
     print()
-    print("| variant | steps/s | against everything |")
-    print("|---|---|---|")
-    for name, rate in rates.items():
-        print(f"| {name} | {rate:,.0f} | {rate / base - 1:+.1%} |")
-    ratio = rates["mu = 0 through the friction variant"] / rates["no friction (mu = 0)"]
+    print("| variant | us per step (median) | speed against everything | middle half of the rounds |")
+    print("|---|---|---|---|")
+    for name in names:
+        q = speed[name]
+        print(f"| {name} | {median(seconds[name]) / CHUNK_FEATURES * 1e6:.2f} | {median(q) - 1:+.1%} | "
+              f"{q[len(q) // 4] - 1:+.1%} .. {q[(3 * len(q)) // 4] - 1:+.1%} |")
+    branch = median([a / b for a, b in zip(seconds["no friction (mu = 0)"], seconds["mu = 0 through the friction variant"])])
     print()
-    print(f"A frictionless scene through the variant with friction compiled in runs at {ratio:.3f} of the "
-          f"variant without it: that difference is what a run-time branch would cost; arches picks the "
-          f"variant without it (Simulation._features). The moving-box path costs "
-          f"{1 - rates['moving-box code path (a tap of amplitude 0)'] / base:+.1%}.")
+    print(f"A frictionless scene through the variant with friction compiled in runs at {branch:.3f} of the "
+          f"speed of the variant without it (median of paired rounds): that difference is what a run-time "
+          f"branch would cost; arches picks the variant without it (Simulation._features). The moving-box "
+          f"path runs at {median(speed['moving-box code path (a tap of amplitude 0)']):.3f} of the speed at "
+          f"rest, against {median(speed[copy]):.3f} "
+          f"for a second copy of the same.")
     _bench_frames(scene, quick)
 
 

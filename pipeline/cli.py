@@ -252,6 +252,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_view(args) -> int:
+    import os
     import shutil
     import subprocess
     import time
@@ -276,10 +277,15 @@ def cmd_view(args) -> int:
           f"({out.stat().st_size / 1024:,.0f} KiB, {time.perf_counter() - t0:.1f} s)")
     local = Path(sys.executable).parent / "rerun"  # the viewer ships in the rerun-sdk wheel
     viewer = str(local) if local.exists() else shutil.which("rerun")
-    if args.spawn and viewer:
+    # On Linux the viewer needs an X or Wayland display: without one it fails after we return,
+    # having said nothing useful (a winit EventLoopError).
+    display = not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if args.spawn and viewer and display:
         subprocess.Popen([viewer, str(out)])
     else:
-        print(f"open it with: rerun {out}" + ("" if viewer else "  (the viewer comes with pip install rerun-sdk)"))
+        why = ("  (the viewer comes with pip install rerun-sdk)" if not viewer else
+               "  (--spawn: no display here, neither DISPLAY nor WAYLAND_DISPLAY is set)" if args.spawn else "")
+        print(f"open it with: rerun {out}{why}")
     return 0
 
 

@@ -68,8 +68,15 @@ def _by_gamma(df: pd.DataFrame, column: str) -> pd.DataFrame:
 
 
 def _reversible(taps: pd.DataFrame) -> pd.DataFrame:
+    """The reversible branch's configurations; without one (a recording of constant taps), every
+    tap's, the constant runs' starting copies left out (they repeat a configuration)."""
     rev = taps[taps["branch"] == "reversible"]
-    return rev if not rev.empty else taps[taps["branch"] != "deposit"]
+    return rev if not rev.empty else taps[(taps["branch"] != "deposit") & (taps["phase"] != "start")]
+
+
+def _reversible_label(taps: pd.DataFrame) -> str:
+    """What _reversible(taps) holds, for the figures and the report's lines."""
+    return "reversible branch" if (taps["branch"] == "reversible").any() else "all taps, there being no reversible branch"
 
 
 def _two_gammas(taps: pd.DataFrame) -> list[float]:
@@ -120,19 +127,26 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     width = float(runs["box_width"].iloc[0])
     out = folder / "figures"
     out.mkdir(exist_ok=True)
-    rev = _reversible(taps)
+    rev, rev_label = _reversible(taps), _reversible_label(taps)
     gammas = _two_gammas(taps)
+    starts = int((taps["phase"] == "start").sum())
     lines = [f"# arches report: {folder.name}", "",
-             f"{len(runs)} beds of {n} disks, {len(taps)} saved configurations "
-             f"({int((taps['branch'] == 'reversible').sum())} on the reversible branch). "
-             "Error bars: standard errors over the configurations at each Gamma.", ""]
+             f"{len(runs)} bed{'s' if len(runs) != 1 else ''} of {n} disks, {len(taps)} saved configurations "
+             f"({int((taps['branch'] == 'reversible').sum())} on the reversible branch"
+             + (f"; {starts} of them the constant runs' starting configurations, copies of their parents' taps"
+                if starts else "") + "). "
+             f"Figs. 3 and 4 and the peak below: {rev_label}. Figs. 2, 5, 6, 7 and the lines per Gamma: "
+             "the constant runs' taps at that Gamma (their starting copies left out), else the reversible "
+             "branch's. Error bars: standard errors over the configurations at each Gamma. Fits: a second-"
+             "order polynomial in s of the natural log of the mean n(s) per configuration, s = 1 counting "
+             "the disks in no arch.", ""]
 
     # Fig. 3: z, z_support (reversible) and phi (with the irreversible branch in an inset).
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for column, label, style in (("z", "<z>", "--o"), ("z_support", "<z>_support", "-s")):
         g = _by_gamma(rev, column)
         a.errorbar(g.index, g["mean"], yerr=g["err"], fmt=style, ms=3, label=label)
-    a.set_xlabel("Gamma"), a.set_ylabel("contacts per disk"), a.legend(), a.set_title("(a) reversible branch")
+    a.set_xlabel("Gamma"), a.set_ylabel("contacts per disk"), a.legend(), a.set_title(f"(a) {rev_label}")
     g = _by_gamma(rev, "phi")
     b.errorbar(g.index, g["mean"], yerr=g["err"], fmt="-o", ms=3)
     b.set_xlabel("Gamma"), b.set_ylabel("phi"), b.set_title("(b) packing fraction")
@@ -160,21 +174,26 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     plt.close(fig)
     if not g.empty:
         peak = g["mean"].idxmax()
-        lines.append(f"- arches per disk peak at Gamma {peak:.3g}: {g['mean'].max():.4f}")
+        lines.append(f"- arches per disk, {rev_label}: peak at Gamma {peak:.3g}, {g['mean'].max():.4f}")
 
     # Fig. 5: n(s) at two Gammas with second-order polynomial fits of log n(s).
     fig, ax = plt.subplots(figsize=(5, 4))
+    lowest = np.inf
     for gamma, marker in zip(gammas, ("^", "v")):
         mean, err = _n_of_s(arches, _configs_at(taps, gamma), n, "dynamic")
         s = np.nonzero(mean > 0)[0]
         s = s[s >= 1]
-        ax.errorbar(s, mean[s], yerr=err[s], fmt=marker, label=f"Gamma = {gamma:g}")
+        bars = ax.errorbar(s, mean[s], yerr=err[s], fmt=marker, label=f"Gamma = {gamma:g}")
+        lowest = min(lowest, mean[s].min(initial=np.inf))
         if len(s) >= 3:
             coef = np.polyfit(s, np.log(mean[s]), 2)
             fine = np.linspace(s.min(), s.max(), 50)
-            ax.plot(fine, np.exp(np.polyval(coef, fine)), "-", lw=1)
-            lines.append(f"- Gamma {gamma:g}: log n(s) = {coef[0]:.3f} s^2 + {coef[1]:.3f} s + {coef[2]:.3f}")
+            ax.plot(fine, np.exp(np.polyval(coef, fine)), "-", lw=1, color=bars[0].get_color())
+            lines.append(f"- Gamma {gamma:g}: ln n(s) = {coef[0]:.3f} s^2 {'-' if coef[1] < 0 else '+'} "
+                         f"{abs(coef[1]):.3f} s {'-' if coef[2] < 0 else '+'} {abs(coef[2]):.3f}")
     ax.set_yscale("log"), ax.set_xlabel("s"), ax.set_ylabel("n(s)"), ax.legend()
+    if np.isfinite(lowest):  # an error bar down to 0 (one arch of a size) would stretch the axis to 1e-17
+        ax.set_ylim(bottom=lowest / 3)
     fig.tight_layout()
     paths.append(out / "fig5_arch_sizes.png")
     fig.savefig(paths[-1], dpi=120)

@@ -63,9 +63,12 @@ def static_contacts(xy: np.ndarray, d: np.ndarray, box_width: float, tolerance: 
     """Contact keys (tracker.contacts) of a measured configuration; refuses overlaps and escapes."""
     n = len(xy)
     r = d / 2
-    out_left = xy[:, 0] - r < -tolerance * d
-    out_right = xy[:, 0] + r > box_width + tolerance * d
-    below = xy[:, 1] - r < -tolerance * d
+    # A disk may overlap a wall or the base as far as it may overlap another disk (a simulated
+    # bed's own positions do: only tolerance d was allowed, so --tolerance 0 refused them all).
+    allowed = max(tolerance, OVERLAP) * d
+    out_left = xy[:, 0] - r < -allowed
+    out_right = xy[:, 0] + r > box_width + allowed
+    below = xy[:, 1] - r < -allowed
     for mask, where in ((out_left, "left of the left wall"), (out_right, "right of the right wall"),
                         (below, "below the base")):
         if mask.any():

@@ -2,7 +2,8 @@
 and static_quality. Built from the logs alone by replay; written to RECORDING/tables/.
 
 Definitions:
-- runs: one row per bed: its seed, kind and every scene parameter.
+- runs: one row per bed: its seed, kind, the scene's parameters, the taps' omega, and the parent
+  log and tap a constant-Gamma run starts from ("" and -1 for the others).
 - taps: one row per saved configuration: phase (deposit/up/down/start/constant), cycle, branch
   (deposit/irreversible/reversible/constant), gamma, amplitude, settled, settle_steps (steps
   the tap took), time, phi (bulk band, tracker.measures), z, z_support, z_support_eq1, n_arches
@@ -39,7 +40,9 @@ RUNS = pa.schema([
     ("run", pa.string()), ("bed", pa.int32()), ("seed", pa.int64()), ("kind", pa.string()),
     ("n_particles", pa.int32()), ("box_width", pa.float64()), ("diameter", pa.float64()), ("mass", pa.float64()),
     ("gravity", pa.float64()), ("mu", pa.float64()), ("k_n", pa.float64()), ("gamma_n", pa.float64()),
-    ("k_s", pa.float64()), ("gamma_s", pa.float64()), ("dt", pa.float64()), ("program_version", pa.string())])
+    ("k_s", pa.float64()), ("gamma_s", pa.float64()), ("dt", pa.float64()), ("program_version", pa.string()),
+    ("tilt_degrees", pa.float64()), ("rotation", pa.bool_()), ("dashpot_velocity", pa.string()),
+    ("omega", pa.float64()), ("start_log", pa.string()), ("start_tap", pa.int32())])
 TAPS = pa.schema([
     ("run", pa.string()), ("bed", pa.int32()), ("tap", pa.int32()), ("phase", pa.string()), ("cycle", pa.int32()),
     ("branch", pa.string()), ("gamma", pa.float64()), ("amplitude", pa.float64()), ("settled", pa.bool_()),
@@ -107,7 +110,12 @@ def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
                          box_width=scene["box_width"], diameter=scene["diameter"], mass=scene["mass"],
                          gravity=scene["gravity"], mu=scene["mu"], k_n=scene["k_n"], gamma_n=scene["gamma_n"],
                          k_s=scene["k_s"], gamma_s=scene["gamma_s"], dt=scene["dt"],
-                         program_version=info["program_version"])
+                         program_version=info["program_version"],
+                         # Logs written before these keys existed ran the defaults.
+                         tilt_degrees=scene.get("tilt_degrees", 0.0), rotation=scene.get("rotation", True),
+                         dashpot_velocity=scene.get("dashpot_velocity", "predicted"),
+                         omega=info.get("protocol", {}).get("omega", 2.0),
+                         start_log=info.get("start", {}).get("log", ""), start_tap=info.get("start", {}).get("tap", -1))
         for t in result.taps:
             if t.frame is None:
                 continue  # the log was cut between this tap's /taps message and its frame

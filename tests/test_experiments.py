@@ -70,6 +70,12 @@ def test_annealing_branches_and_digests(tmp_path):
     assert run.ok and [t.branch for t in run.taps] == ["constant"] * 3
     # The constant run starts from the bed's configuration at Gamma 1 on the first way down.
     assert run.taps[0].state.digest() == ramp.taps[3].state.digest()
+    # ... which the runs table names, with the settings that change the physics.
+    from pipeline.tables import recording_tables
+
+    runs = recording_tables(tmp_path, static=False)["runs"].to_pandas().set_index("bed")
+    assert list(runs["start_log"]) == ["", "bed-000.mcap"] and list(runs["start_tap"]) == [-1, 3]
+    assert list(runs["omega"]) == [2.0, 2.0] and list(runs["dashpot_velocity"]) == ["predicted"] * 2
 
 
 def test_presets_load_and_schedules_match_the_paper():

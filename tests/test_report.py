@@ -53,3 +53,24 @@ def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):
     taps[taps["branch"] == "deposit"].to_parquet(folder / "tables" / "taps.parquet")
     out = _cli("report", str(folder), "--force")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "holds deposits only" in out.stderr
+
+
+def test_a_constant_runs_starting_copy_is_left_out_and_the_report_says_which_taps_it_used(tmp_path):
+    # A single constant-run log has no reversible branch: Figs. 3 and 4 fell back on every tap,
+    # the starting copy of the parent's tap included, so its peak (0.1719 in the demo's bed 3)
+    # disagreed with the line for the same Gamma (0.1812), and the figure said "reversible".
+    import pandas as pd
+
+    folder = tmp_path / "small-64"
+    shutil.copytree(DATA, folder)
+    assert _cli("replay", str(folder)).returncode == 0
+    path = folder / "tables" / "taps.parquet"
+    taps = pd.read_parquet(path)
+    taps.loc[taps["tap"] == 1, "phase"] = "start"  # as a constant run's tap 0 is
+    taps.to_parquet(path)
+    assert _cli("report", str(folder)).returncode == 0
+    text = (folder / "report.md").read_text()
+    kept = taps[(taps["branch"] != "deposit") & (taps["phase"] != "start")]
+    assert len(kept) == 2 and "1 of them the constant runs' starting configurations" in text
+    assert f"all taps, there being no reversible branch: peak at Gamma 1, {kept['arches_per_disk'].mean():.4f}" in text
+    assert "Gamma 1 (2 configurations)" in text and f"arches per disk {kept['arches_per_disk'].mean():.4f}" in text

@@ -75,3 +75,23 @@ def test_missing_file_and_bad_flags(tmp_path):
     out = _cli(str(tmp_path), "--box-width", "5")
     assert out.returncode == 2 and "is a folder" in out.stderr
     assert positions.read_text() == "x,y\n1.0,0.5\n2.1,0.5\n"
+
+
+def test_a_simulated_beds_own_positions_are_accepted_with_its_own_contact_rule():
+    # Settled disks overlap the walls and the base slightly, as they overlap each other; with
+    # tolerance 0 the contacts are the simulator's own (overlap > 0), so they must be accepted
+    # and give its contact count. They were refused: walls allowed only tolerance d.
+    from pipeline.static_positions import static_contacts
+    from sim import Scene
+    from sim.simulation import Simulation
+
+    scene = Scene(n_particles=60, box_width=6.0, fill_height=30.0, seed=4)
+    bed = Simulation.random(scene, supports=True)
+    assert bed.run_until_settled(2_000_000)
+    xy = bed.positions
+    assert (xy[:, 0] < scene.radius).any() or (xy[:, 1] < scene.radius).any()  # some do overlap
+    keys = static_contacts(xy, np.full(len(xy), scene.diameter), scene.box_width, tolerance=0.0)
+    assert len(keys) == len(bed.contacts())
+    with pytest.raises(ValueError, match="left of the left wall"):  # beyond the 0.1 d allowed
+        static_contacts(np.array([[0.39, 0.5]]), np.ones(1), 5.0, tolerance=0.0)
+    static_contacts(np.array([[0.41, 0.5]]), np.ones(1), 5.0, tolerance=0.0)

@@ -17,7 +17,8 @@ DATA = Path(__file__).parent / "data" / "small-64"
 
 PINNED = {
     "runs": ["run", "bed", "seed", "kind", "n_particles", "box_width", "diameter", "mass", "gravity", "mu", "k_n",
-             "gamma_n", "k_s", "gamma_s", "dt", "program_version"],
+             "gamma_n", "k_s", "gamma_s", "dt", "program_version", "tilt_degrees", "rotation", "dashpot_velocity",
+             "omega", "start_log", "start_tap"],
     "taps": ["run", "bed", "tap", "phase", "cycle", "branch", "gamma", "amplitude", "settled", "settle_steps", "time",
              "phi", "z", "z_support", "z_support_eq1", "n_arches", "arches_per_disk", "mean_arch_size", "ke"],
     "arches": ["run", "bed", "tap", "gamma", "criterion", "arch", "size", "span", "x_left", "x_right", "members"],

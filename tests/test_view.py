@@ -1,4 +1,5 @@
 """`arches view`: the .rrd read back with rerun's own reader matches the tables."""
+import os
 import shutil
 import subprocess
 import sys
@@ -91,6 +92,17 @@ def test_missing_or_foreign_input_is_one_line(tmp_path):
     assert list(tmp_path.glob("b.rrd*")) == []
     out = _cli("view", str(DATA), "--out", str(tmp_path), "--force")
     assert out.returncode == 2 and "is a folder" in out.stderr
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display variables are X's and Wayland's")
+def test_spawn_without_a_display_says_how_to_open_the_file(tmp_path):
+    # It started the viewer, which failed after arches had exited 0 without the "open it" line.
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "view", str(DATA / "bed-000.mcap"), "--spawn",
+                          "--taps", "0:2", "--out", str(tmp_path / "s.rrd")], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert out.returncode == 0, out.stderr
+    assert f"open it with: rerun {tmp_path / 's.rrd'}" in out.stdout and "no display here" in out.stdout, out.stdout
 
 
 def test_frames_every_k_steps_play_as_an_animation(tmp_path):
