@@ -184,6 +184,12 @@ def cmd_replay(args) -> int:
     from pipeline import recording
     from pipeline.replay import replay_log
 
+    if not args.no_tables:  # before the replay, which may take minutes
+        from pipeline.tables import tables_folder
+
+        tables = tables_folder(Path(args.path))
+        if tables.is_dir() and any(tables.iterdir()) and not args.force:
+            raise UsageError(f"{tables} exists; use --force to replace the tables, or --no-tables to only check")
     failures = 0
     for log in recording.logs(Path(args.path)):
         print(f"arches replay: {log}")
@@ -345,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(tables go to LOG/tables/, beside it)")
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
+    replay.add_argument("--force", action="store_true", help="replace the tables a replay wrote before")
     replay.set_defaults(func=cmd_replay)
     view = sub.add_parser("view", help="a Rerun recording (.rrd) of a recording or log")
     view.add_argument("path", help="recording folder or .mcap log")

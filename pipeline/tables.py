@@ -150,9 +150,14 @@ def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
     return {name: r.table() for name, r in rows.items()}
 
 
+def tables_folder(path: Path) -> Path:
+    """Where the tables of a recording folder (FOLDER/tables) or of one log (LOG/tables) go."""
+    return Path(path) / "tables" if Path(path).is_dir() else Path(path).with_suffix("") / "tables"
+
+
 def write_tables(folder: Path, tables: dict[str, pa.Table]) -> dict[str, Path]:
     """Write each table to folder/tables/NAME.parquet, replacing (never adding to) old ones."""
-    out = Path(folder) / "tables" if Path(folder).is_dir() else Path(folder).with_suffix("") / "tables"
+    out = tables_folder(folder)
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
     for name, table in tables.items():

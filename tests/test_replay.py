@@ -206,6 +206,15 @@ def test_cli_record_and_replay(tmp_path):
     replayed = _arches("replay", str(out))
     assert replayed.returncode == 0, replayed.stderr
     assert "every digest matches" in replayed.stdout and replayed.stdout.count("digest ok") == 2
+    # The tables are the user's now: a second replay replaces them only with --force, and says so
+    # before it replays; --no-tables only checks.
+    tables = {p.name: p.read_bytes() for p in (out / "tables").iterdir()}
+    again = _arches("replay", str(out), "--no-static")
+    assert again.returncode == 2 and again.stderr.count("\n") == 1 and "use --force" in again.stderr
+    assert again.stdout == "" and {p.name: p.read_bytes() for p in (out / "tables").iterdir()} == tables
+    assert _arches("replay", str(out), "--no-tables").returncode == 0
+    assert _arches("replay", str(out), "--force").returncode == 0
+    assert {p.name: p.read_bytes() for p in (out / "tables").iterdir()} == tables  # deterministic
     (tmp_path / "junk.mcap").write_bytes(b"hello")
     bad = _arches("replay", str(tmp_path / "junk.mcap"))
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "not an MCAP file" in bad.stderr

@@ -48,7 +48,7 @@ def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):
     arches.write_bytes(b"PAR1 cut short")
     out = _cli("report", str(folder), "--force")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "cannot be read" in out.stderr
-    assert _cli("replay", str(folder)).returncode == 0  # the tables back, then cut down to the deposits
+    assert _cli("replay", str(folder), "--force").returncode == 0  # the tables back, then cut down to the deposits
     taps = pd.read_parquet(folder / "tables" / "taps.parquet")
     taps[taps["branch"] == "deposit"].to_parquet(folder / "tables" / "taps.parquet")
     out = _cli("report", str(folder), "--force")
