@@ -285,8 +285,9 @@ def bench_features(scene: Scene, quick: bool) -> None:
 
 
 def _bench_frames(scene: Scene, quick: bool) -> None:
-    """Logging a deposit with and without frames every 1000 steps (same seed, interleaved rounds,
-    CPU time: in wall time, with two rounds, the run of 2026-12-17 had frames 16% faster)."""
+    """Logging a deposit with and without frames every 1000 steps (same seed, paired rounds, CPU
+    time: in wall time, with two rounds, the run of 2026-12-17 had frames 16% faster; best of 5
+    gave +2.0% and +10.8% in two runs of 2026-12-18)."""
     import tempfile
 
     from pipeline.protocols import Protocol
@@ -296,9 +297,9 @@ def _bench_frames(scene: Scene, quick: bool) -> None:
     seconds = {0: [], 1000: []}
     size = {}
     with tempfile.TemporaryDirectory() as tmp:
-        rounds = 1 if quick else 5
-        for _ in range(rounds):
-            for every in seconds:
+        rounds = 1 if quick else 9
+        for r in range(rounds):
+            for every in (0, 1000) if r % 2 == 0 else (1000, 0):
                 log = Path(tmp) / f"frames-{every}" / "bed.mcap"
                 log.parent.mkdir(exist_ok=True)
                 log.unlink(missing_ok=True)
@@ -306,12 +307,14 @@ def _bench_frames(scene: Scene, quick: bool) -> None:
                 record_bed(small, log, protocol=Protocol(kind="deposit", constant_gammas=(), frames_every=every))
                 seconds[every].append(time.process_time() - t0)
                 size[every] = log.stat().st_size / 1024
-    plain, framed = min(seconds[0]), min(seconds[1000])
+    plain, framed = float(np.median(seconds[0])), float(np.median(seconds[1000]))
+    ratios = sorted(f / p for f, p in zip(seconds[1000], seconds[0]))
     print()
-    print(f"Frames (CPU time, best of {rounds} interleaved rounds): logging the deposit of a "
-          f"{small.n_particles}-disk bed without frames took {plain:.2f} s "
-          f"({size[0]:,.0f} KiB), with a frame every 1000 steps {framed:.2f} s ({size[1000]:,.0f} KiB): "
-          f"{framed / plain - 1:+.1%}.")
+    print(f"Frames (CPU time, {rounds} rounds, each logging both in turns that alternate): logging the deposit "
+          f"of a {small.n_particles}-disk bed without frames took {plain:.2f} s (median; {size[0]:,.0f} KiB), "
+          f"with a frame every 1000 steps {framed:.2f} s ({size[1000]:,.0f} KiB): "
+          f"{float(np.median(ratios)) - 1:+.1%} (median of the paired rounds; middle half "
+          f"{ratios[len(ratios) // 4] - 1:+.1%} .. {ratios[(3 * len(ratios)) // 4] - 1:+.1%}).")
 
 
 def bench_logging(scene: Scene, quick: bool) -> None:
