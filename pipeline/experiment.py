@@ -68,7 +68,12 @@ def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int]) -> boo
 def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, executor: str = "local",
                    scheduler: str | None = None, resume: bool = False,
                    report: Callable[[str], None] = print, manifest_extra: dict | None = None) -> list[BedOutcome]:
-    """Record every bed of the experiment under folder (manifest.json, bed-NNN.mcap)."""
+    """Record every bed of the experiment under folder (manifest.json, bed-NNN.mcap). The folder is
+    used as it is (the CLI's recording.prepare refuses one that holds anything without --force)."""
+    folder = Path(folder)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ExperimentError(f"workers must be a positive integer, got {workers!r}")
+    check_executor(executor, scheduler)  # before anything is written
     folder.mkdir(parents=True, exist_ok=True)
     tasks = bed_tasks(experiment, folder)
     manifest = {**experiment.to_dict(), **(manifest_extra or {})}

@@ -23,7 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from sim import ConfigError, Scene, SineTap
-from sim.config import from_table, read_toml
+from sim.config import from_table, plain_numbers, read_toml
 from sim.scene import MAX_SEED, scene_from_dict
 from sim.simulation import SETTLE_KE, SETTLE_STEPS
 
@@ -54,7 +54,10 @@ class Protocol:
     omega: float = 2.0
 
     def __post_init__(self):
+        plain_numbers(self)
         gammas = self.constant_gammas
+        if hasattr(gammas, "tolist") and not isinstance(gammas, str):  # a numpy array of Gammas
+            gammas = gammas.tolist()
         if not isinstance(gammas, (list, tuple)) or any(isinstance(g, bool) or not isinstance(g, (int, float))
                                                          for g in gammas):
             raise ConfigError(f"protocol.constant_gammas must be a list of numbers, got {gammas!r}")
@@ -123,7 +126,7 @@ def _validate(p: Protocol) -> None:
         try:
             tap = SineTap.from_gamma(g, 0.0, p.omega)
             amplitude, ok = tap.amplitude, 0 < tap.amplitude < math.inf and 0 < tap.t_end < math.inf
-        except (OverflowError, ZeroDivisionError):
+        except (OverflowError, ZeroDivisionError, ValueError):  # ValueError: SineTap refuses it
             amplitude, ok = (math.inf if p.omega < 1 else 0.0), False
         if not ok:
             raise ConfigError(f"protocol.omega = {p.omega!r} makes a tap of Gamma {g:g} move the box by "

@@ -4,6 +4,7 @@ At rest the box spans 0 <= x <= box_width with its base at y = 0 (DESIGN.md Sec.
 tap the whole box moves as y(t) = A sin(w (t - t0)) for half a period, then stops at y = 0.
 """
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,10 +45,19 @@ class SineTap:
 
     def __post_init__(self):
         _check_omega(self.omega)
+        for name in ("amplitude", "t_start"):  # the kernel reads them as float64, unchecked
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ValueError(f"a tap's {name} must be a finite number, got {value!r}")
 
     @classmethod
     def from_gamma(cls, gamma: float, t_start: float, omega: float = 2.0) -> "SineTap":
-        return cls(amplitude=gamma / omega**2, t_start=t_start, omega=omega)
+        _check_omega(omega)  # before it divides
+        try:
+            amplitude = gamma / omega**2
+        except (ZeroDivisionError, OverflowError):  # omega**2 under- or overflows
+            raise ValueError(f"a tap's angular frequency {omega!r} is too far from the paper's 2") from None
+        return cls(amplitude=amplitude, t_start=t_start, omega=omega)
 
     @property
     def t_end(self) -> float:
@@ -63,7 +73,7 @@ AT_REST = np.array([REST, 0.0, 1.0, 0.0])
 def _check_omega(omega: float) -> None:
     # The kernel divides by omega (the half period), and without a test for zero (sim.jit): a
     # zero would give a tap that never ends.
-    if not (math.isfinite(omega) and omega > 0.0):
+    if isinstance(omega, bool) or not isinstance(omega, numbers.Real) or not (math.isfinite(omega) and omega > 0.0):
         raise ValueError(f"a tap's angular frequency must be a positive number, got {omega!r}")
 
 

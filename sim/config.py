@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import tomllib
 from pathlib import Path
 
@@ -21,6 +22,18 @@ def read_toml(path: str | Path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+
+
+def plain_numbers(obj) -> None:
+    """Turn a frozen dataclass's numpy scalars (np.int64 taken from an array, np.float32) into
+    Python's int and float, in place, so that its validation treats them like any number."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, numbers.Number) and not isinstance(value, (bool, int, float)):
+            if isinstance(value, numbers.Integral):
+                object.__setattr__(obj, f.name, int(value))
+            elif isinstance(value, numbers.Real):
+                object.__setattr__(obj, f.name, float(value))
 
 
 def from_table(cls, data, where: str):

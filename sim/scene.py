@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.config import from_table, read_toml
+from sim.config import from_table, plain_numbers, read_toml
 from sim.errors import ConfigError
 
 # Random sequential addition of disks jams near an area fraction of 0.547 in 2D; asking for
@@ -63,9 +63,13 @@ class Scene:
     seed: int = 1
 
     def __post_init__(self) -> None:
+        plain_numbers(self)
         if self.k_s is None:
-            object.__setattr__(self, "k_s", 2.0 / 7.0 * self.k_n)
-        _validate(self)
+            object.__setattr__(self, "k_s", _default_k_s(self.k_n))
+        try:
+            _validate(self)
+        except ArithmeticError as exc:  # values whose products under- or overflow, e.g. d = 1e-200
+            raise ConfigError(f"scene values out of range: {exc}") from None
 
     @property
     def radius(self) -> float:
@@ -77,10 +81,17 @@ class Scene:
         return self.mass * self.diameter**2 / 8.0
 
     def replace(self, **changes) -> "Scene":
+        """A copy with these fields changed; a k_s that was the default (2/7) k_n follows a new k_n."""
+        if "k_n" in changes and "k_s" not in changes and self.k_s == _default_k_s(self.k_n):
+            changes["k_s"] = None
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _default_k_s(k_n):
+    return 2.0 / 7.0 * k_n
 
 
 _POSITIVE = ("box_width", "diameter", "mass", "k_n", "dt", "fill_height", "skin", "max_overlap")

@@ -8,6 +8,7 @@ Python only runs between chunks; every per-step loop is inside sim.step.run_step
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Callable
 
@@ -52,6 +53,10 @@ class Simulation:
     def __init__(self, scene: Scene, positions, velocities=None, spins=None, angles=None,
                  supports: bool = True, events: bool = False,
                  event_sink: Callable[[EventBatch], None] | None = None):
+        if not isinstance(scene, Scene):
+            raise TypeError(f"a Simulation takes a sim.Scene, got {type(scene).__name__}")
+        if not isinstance(supports, (bool, np.bool_)) or not isinstance(events, (bool, np.bool_)):
+            raise TypeError("supports and events must be True or False")
         n = scene.n_particles
         self.scene = scene
         self._pos = _array(positions, (n, 2), "positions")
@@ -60,6 +65,8 @@ class Simulation:
         self._angle = _array(angles, (n,), "angles")
         if np.any(self._pos[:, 0] < 0) or np.any(self._pos[:, 0] > scene.box_width) or np.any(self._pos[:, 1] < 0):
             raise ConfigError(f"a disk centre lies outside the box 0 <= x <= {scene.box_width}, y >= 0")
+        if not scene.rotation and np.any(self._omega != 0.0):
+            raise ConfigError("spins must be zero in a scene with rotation = false (its disks never spin)")
         self._p = pack(scene)
         self._force = np.zeros((n, 2))
         self._torque = np.zeros(n)
@@ -86,6 +93,8 @@ class Simulation:
     @classmethod
     def random(cls, scene: Scene, seed: int | None = None, **kwargs) -> "Simulation":
         """The paper's initial bed: random non-overlapping placement, Gaussian velocities."""
+        if seed is not None:
+            scene.replace(seed=seed)  # the seed checked as the scene's own is
         positions, velocities = random_bed(scene, scene.seed if seed is None else seed)
         return cls(scene, positions, velocities, **kwargs)
 
@@ -188,12 +197,19 @@ class Simulation:
 
     # -- driving --
     def set_box_motion(self, motion: box.SineTap | None) -> None:
-        """Prescribe the box height y(t) (None: at rest at y = 0)."""
+        """Prescribe the box height y(t) (None: at rest at y = 0). A tap's t_start is simulation
+        time (self.time): one that started before now is refused (it would be over, a no-op, or
+        start with the box in mid-air)."""
+        if motion is not None and not isinstance(motion, box.SineTap):
+            raise TypeError(f"set_box_motion takes a SineTap or None, got {type(motion).__name__}")
+        if motion is not None and motion.t_start < self.time:
+            raise ValueError(f"this tap starts at t = {motion.t_start:g}, before the simulation's time {self.time:g}: "
+                             "t_start is simulation time (use SineTap.from_gamma(gamma, t_start=sim.time))")
         self._motion = box.AT_REST.copy() if motion is None else motion.array()
 
     def run(self, n_steps: int) -> "Simulation":
         """Advance n_steps time steps (events, if recorded, reach the sink before returning)."""
-        self._advance(n_steps, settle_steps=0, ke_per_disk=SETTLE_KE)
+        self._advance(_count(n_steps, "n_steps"), settle_steps=0, ke_per_disk=SETTLE_KE)
         return self
 
     def run_until(self, condition: Callable[["Simulation"], bool], max_steps: int,
@@ -202,6 +218,7 @@ class Simulation:
 
         Returns whether the condition was met.
         """
+        max_steps, check_every = _count(max_steps, "max_steps"), _count(check_every, "check_every", 1)
         done = 0
         while done < max_steps:
             chunk = min(check_every, max_steps - done)
@@ -219,8 +236,10 @@ class Simulation:
         or until max_steps steps have passed."""
         if not self.track_supports:
             raise ValueError("run_until_settled needs a Simulation with supports=True")
-        if settle_steps <= 0:
-            raise ValueError("settle_steps must be positive")
+        max_steps, progress_every = _count(max_steps, "max_steps"), _count(progress_every, "progress_every", 1)
+        settle_steps = _count(settle_steps, "settle_steps", 1)
+        if isinstance(ke_per_disk, bool) or not isinstance(ke_per_disk, numbers.Real) or not ke_per_disk > 0:
+            raise ValueError(f"ke_per_disk must be a positive number (inf: no guard), got {ke_per_disk!r}")
         start = self.step
         while self.step - start < max_steps:
             chunk = min(progress_every, max_steps - (self.step - start))
@@ -263,19 +282,32 @@ class Simulation:
         that do not touch carry nothing, so any list gives the same bits)."""
         n = scene.n_particles
         try:
+            # A log stores each array flat (pipeline.log_schema): row-major, as checkpoint() has it.
+            state = {**state, **{key: np.reshape(state[key], shape) for key, shape in
+                                 (("positions", (n, 2)), ("velocities", (n, 2)), ("forces", (n, 2)),
+                                  ("wall_zeta", (n, kernel.WALLS)), ("wall_touch", (n, kernel.WALLS)))
+                                 if np.ndim(state[key]) == 1 and np.size(state[key]) == np.prod(shape)}}
             sim = cls(scene, state["positions"], state["velocities"], state["spins"], state["angles"], **kwargs)
-            sim._force[:] = np.reshape(state["forces"], (n, 2))
-            sim._torque[:] = np.reshape(state["torques"], n)
-            sim._n_left[:] = state["n_left"]
-            sim._n_right[:] = state["n_right"]
-            sim._wall_zeta[:] = np.reshape(state["wall_zeta"], (n, kernel.WALLS))
-            sim._wall_touch[:] = np.reshape(state["wall_touch"], (n, kernel.WALLS))
-            sim._clock[:] = state["clock"]
-            sim._counters[:] = state["counters"]
+            sim._force[:] = _array(state["forces"], (n, 2), "forces")
+            sim._torque[:] = _array(state["torques"], (n,), "torques")
+            # The kernels index with these without bounds checks (an index out of range is a
+            # crash of the interpreter, not an error), so each is checked here.
+            sim._n_left[:] = _indices(state["n_left"], (n,), UNDEFINED, n - 1, "n_left")
+            sim._n_right[:] = _indices(state["n_right"], (n,), UNDEFINED, n - 1, "n_right")
+            if np.any(sim._n_left == np.arange(n)) or np.any(sim._n_right == np.arange(n)):
+                raise ValueError("a disk is its own support")
+            sim._wall_zeta[:] = _array(state["wall_zeta"], (n, kernel.WALLS), "wall_zeta")
+            sim._wall_touch[:] = _indices(state["wall_touch"], (n, kernel.WALLS), 0, 1, "wall_touch")
+            sim._clock[:] = _array(state["clock"], (3,), "clock")
+            sim._counters[:] = _indices(state["counters"], (kernel.N_COUNTERS,), 0, None, "counters")
             sim._motion = box.motion_array(state["motion"])
-            pair_i, pair_j = np.asarray(state["pair_i"]), np.asarray(state["pair_j"])
-            pair_zeta = np.asarray(state["pair_zeta"], dtype=np.float64)
-        except (KeyError, ValueError) as exc:
+            m = len(np.asarray(state["pair_i"]))
+            pair_i = _indices(state["pair_i"], (m,), 0, n - 1, "pair_i")
+            pair_j = _indices(state["pair_j"], (m,), 0, n - 1, "pair_j")
+            pair_zeta = _array(state["pair_zeta"], (m,), "pair_zeta")
+            if np.any(pair_i >= pair_j) or len(np.unique(pair_i * n + pair_j)) != m:
+                raise ValueError("pairs must be distinct (i, j) with i < j")
+        except (KeyError, ValueError, TypeError) as exc:
             raise ConfigError(f"checkpoint does not fit this scene: {exc}") from None
         # Seed a pair list holding just the touching pairs; the forced rebuild merges them in.
         order = np.lexsort((pair_j, pair_i))
@@ -286,8 +318,7 @@ class Simulation:
         sim._nbr_j[:len(order)] = pair_j[order]
         sim._nbr_zeta[:len(order)] = pair_zeta[order]
         sim._nbr_touch[:len(order)] = 1
-        sim._counters[kernel.NEED_REBUILD] = 1
-        sim._counters[kernel.FORCES_VALID] = 1
+        sim._counters[kernel.NEED_REBUILD] = 1  # FORCES_VALID is the checkpoint's: 0 before a first step
         return sim
 
     def reset_clock(self) -> None:
@@ -301,9 +332,8 @@ class Simulation:
 
     # -- internals --
     def _advance(self, n_steps: int, settle_steps: int, ke_per_disk: float) -> bool:
-        """Run the kernel for up to n_steps; True if it stopped because the bed settled."""
-        if n_steps < 0:
-            raise ValueError("n_steps must not be negative")
+        """Run the kernel for up to n_steps (checked by the caller); True if it stopped because
+        the bed settled."""
         settle = np.array([float(settle_steps), float(ke_per_disk)])
         left = int(n_steps)
         while left > 0:
@@ -385,13 +415,41 @@ class Simulation:
         return f"step {step}: simulation stopped with kernel status {status}"
 
 
+# More steps than any run takes (10^4 taps of 3 million steps are 3e10), well inside int64.
+MAX_STEPS = 10**15
+
+
+def _count(value, name: str, least: int = 0) -> int:
+    """A step count given by the caller, as an int: at least `least`, an integer, not a bool."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if not least <= value <= MAX_STEPS:
+        raise ValueError(f"{name} must lie in {least} .. {MAX_STEPS:.0e}, got {value}")
+    return int(value)
+
+
+def _indices(values, shape, low: int, high: int | None, name: str) -> np.ndarray:
+    """Integers of this shape in low .. high (no upper bound for None), as int64."""
+    out = np.asarray(values)
+    if out.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {out.shape}")
+    if out.size and out.dtype.kind not in "iu":
+        raise ValueError(f"{name} must be integers, got {out.dtype}")
+    out = out.astype(np.int64)
+    if out.size and (out.min() < low or (high is not None and out.max() > high)):
+        raise ValueError(f"{name} must lie in {low} .. {high if high is not None else 'any'}")
+    return out
+
+
 def _array(values, shape, name) -> np.ndarray:
     if values is None:
         return np.zeros(shape)
     try:
-        out = np.array(values, dtype=np.float64).reshape(shape)
+        out = np.array(values, dtype=np.float64)
     except (TypeError, ValueError):
         raise ConfigError(f"{name} must be numbers of shape {shape}") from None
+    if out.shape != shape:  # not reshaped: x and y given as two rows would become other disks
+        raise ConfigError(f"{name} must have shape {shape} (one row per disk), got {out.shape}")
     if not np.all(np.isfinite(out)):
         raise ConfigError(f"{name} contain a non-finite value")
     return np.ascontiguousarray(out)

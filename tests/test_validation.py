@@ -210,3 +210,49 @@ def test_the_divisions_the_kernels_no_longer_check_are_refused_where_they_could_
     state["motion"] = np.array([1.0, 0.1, 0.0, 0.0])  # a tap of omega 0, as a damaged file could hold
     with pytest.raises(sim.ConfigError, match="checkpoint does not fit this scene: a tap's angular frequency"):
         sim.Simulation.from_checkpoint(free_scene, state)
+
+
+def test_misuse_of_the_python_api_is_one_clear_error(tmp_path):
+    # Found by a QA pass over the API: each of these crashed the interpreter, hung, ran on with
+    # garbage or gave an error naming something else.
+    small = sim.Scene(n_particles=64, box_width=8.0, fill_height=20.0)
+    bed = sim.Simulation.random(small)
+    bed.run(100)
+    for key, value in (("n_left", 10**6), ("n_right", -(10**11)), ("pair_i", 1000), ("wall_touch", 7),
+                       ("counters", -1), ("clock", np.nan)):
+        state = bed.checkpoint()
+        state[key] = np.full_like(state[key], value)
+        with pytest.raises(sim.ConfigError, match="checkpoint does not fit"):  # n_left 10^6: a segfault
+            sim.Simulation.from_checkpoint(small, state)
+    x, y = np.array([1.0, 2.5, 4.0]), np.full(3, 0.5)
+    with pytest.raises(sim.ConfigError, match=r"shape \(3, 2\)"):  # was reshaped into other disks
+        sim.Simulation(small.replace(n_particles=3), np.array([x, y]))
+    with pytest.raises(ValueError, match="check_every"):  # ran for ever
+        bed.run_until(lambda s: False, max_steps=100, check_every=0)
+    with pytest.raises(ValueError, match="progress_every"):  # ran for ever
+        sim.Simulation.random(small, supports=True).run_until_settled(100, progress_every=0)
+    with pytest.raises(ValueError, match="ke_per_disk"):  # nan switched the guard off: "settled"
+        sim.Simulation.random(small, supports=True).run_until_settled(100, ke_per_disk=float("nan"))
+    with pytest.raises(TypeError, match="n_steps must be an integer"):  # 10.7 ran 10 steps
+        bed.run(10.7)
+    with pytest.raises(ValueError, match="amplitude must be a finite number"):  # disks fell through the base
+        sim.SineTap(amplitude=float("nan"), t_start=0.0)
+    with pytest.raises(ValueError, match="before the simulation's time"):  # a silent no-op
+        bed.set_box_motion(sim.SineTap.from_gamma(2.0, t_start=0.0))
+    with pytest.raises(sim.ConfigError, match="spins must be zero"):  # kept, and the bed never settled
+        sim.Simulation(small.replace(n_particles=1, rotation=False), [[2.5, 0.5]], spins=[1.0])
+    # A parameter sweep by replace follows the paper's k_s = (2/7) k_n as the constructor does.
+    assert sim.Scene().replace(k_n=1e6).k_s == sim.Scene(k_n=1e6).k_s
+    assert sim.Scene(n_particles=np.int64(64)).n_particles == 64  # numpy integers are integers
+    # A checkpoint taken before the first step continues bit for bit (its first step had no gravity).
+    a = sim.Simulation(sim.Scene(n_particles=1, box_width=5.0), [[2.5, 5.0]])
+    b = sim.Simulation.from_checkpoint(a.scene, a.checkpoint())
+    a.run(10)
+    b.run(10)
+    assert np.array_equal(a.velocities, b.velocities) and np.array_equal(a.positions, b.positions)
+    from pipeline.experiment import ExperimentError, run_experiment
+    from pipeline.protocols import Experiment, Protocol
+
+    with pytest.raises(ExperimentError, match="workers must be a positive integer"):
+        run_experiment(Experiment(small, Protocol(kind="deposit", constant_gammas=())), str(tmp_path / "x"), workers=0)
+    assert not (tmp_path / "x").exists()  # refused before a manifest was written
