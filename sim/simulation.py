@@ -89,6 +89,21 @@ class Simulation:
         self._sink = event_sink
         self._pending: list[EventBatch] = []
         self._alloc_events()
+        self._check_overlaps()
+
+    def _check_overlaps(self) -> None:
+        """Disks placed overlapping beyond max_overlap are refused here: the first step would stop
+        on them with a message that blames the time step."""
+        try:
+            contacts = self.contacts()
+        except ValueError as exc:  # two centres at one point: contact_table's one division
+            raise ConfigError(str(exc)) from None
+        limit = self.scene.max_overlap * self.scene.diameter
+        if len(contacts) and contacts["overlap"].max() > limit:
+            c = contacts[int(np.argmax(contacts["overlap"]))]
+            partner = WALL_NAMES.get(int(c["j"]), f"disk {int(c['j'])}")
+            raise ConfigError(f"disk {int(c['i'])} is placed overlapping {partner} by {c['overlap'] / self.scene.diameter:.3g} d, "
+                              f"more than scene.max_overlap = {self.scene.max_overlap} d")
 
     @classmethod
     def random(cls, scene: Scene, seed: int | None = None, **kwargs) -> "Simulation":

@@ -34,6 +34,26 @@ def test_reducer_is_pure():
     assert np.array_equal(s0.n_right, frozen[2]) and np.array_equal(b.contact, frozen[3])
     assert np.array_equal(b.support, frozen[4])
     assert s0.digest() != s1.digest()
+    # A batch without contact events keeps its input's contacts: the arrays are read-only, so an
+    # edit in place cannot change both states (it could).
+    s3 = reduce(s1, _batch(contacts=[], supports=[(2, 1, 0, 0, U)]))
+    with pytest.raises(ValueError, match="read-only"):
+        s3.contacts[:] = 0
+    assert np.array_equal(s1.contacts, s3.contacts)
+
+
+def test_inputs_that_describe_no_bed_are_refused():
+    # Each of these returned a number or a state (z_support 4.0, a self-pair [[0, 0]], a digest).
+    with pytest.raises(ValueError, match="one length"):
+        z_support([W, W, W], [W], 0)
+    with pytest.raises(ValueError, match="one length"):
+        A.mutual_pairs([W, 0, W], [1])
+    with pytest.raises(ValueError, match="its own support"):
+        A.mutual_pairs([0, U], [0, U])
+    with pytest.raises(ReplayError, match="disk indices below 3"):
+        TrackerState.from_configuration([99, U, U], [U, U, U], [])
+    with pytest.raises(ReplayError, match="does not name a pair"):
+        TrackerState.from_configuration([U, U, U], [U, U, U], [10**6])
 
 
 @pytest.mark.parametrize("contacts,supports,message", [
@@ -44,6 +64,7 @@ def test_reducer_is_pure():
     ([(1, OPEN, 0, 7)], [], "impossible pair"),
     ([], [(1, 0, 0, 1, U)], "do not chain"),  # old value differs from the state
     ([], [(1, 0, 2, U, 1)], "impossible"),  # side 2
+    ([], [(1, 1, 0, U, 1)], "impossible"),  # disk 1 its own support: it was accepted
 ])
 def test_reducer_rejects_inconsistent_events(contacts, supports, message):
     with pytest.raises(ReplayError, match=message):

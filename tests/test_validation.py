@@ -203,9 +203,8 @@ def test_the_divisions_the_kernels_no_longer_check_are_refused_where_they_could_
     from sim.box import SineTap
     with pytest.raises(ValueError, match="angular frequency must be a positive number"):
         SineTap(amplitude=0.1, t_start=0.0, omega=0.0)
-    s = sim.Simulation(free_scene, [[5.0, 5.0], [5.0, 5.0]])  # placed on one another
-    with pytest.raises(ValueError, match="share a centre"):
-        s.contacts()
+    with pytest.raises(sim.ConfigError, match="share a centre"):  # placed on one another
+        sim.Simulation(free_scene, [[5.0, 5.0], [5.0, 5.0]])
     state = sim.Simulation(free_scene, [[5.0, 5.0], [15.0, 5.0]]).checkpoint()
     state["motion"] = np.array([1.0, 0.1, 0.0, 0.0])  # a tap of omega 0, as a damaged file could hold
     with pytest.raises(sim.ConfigError, match="checkpoint does not fit this scene: a tap's angular frequency"):
@@ -239,6 +238,8 @@ def test_misuse_of_the_python_api_is_one_clear_error(tmp_path):
         sim.SineTap(amplitude=float("nan"), t_start=0.0)
     with pytest.raises(ValueError, match="before the simulation's time"):  # a silent no-op
         bed.set_box_motion(sim.SineTap.from_gamma(2.0, t_start=0.0))
+    with pytest.raises(sim.ConfigError, match="placed overlapping left wall by 0.5 d"):  # step 1 blamed dt
+        sim.Simulation(small.replace(n_particles=2), [[0.0, 3.0], [3.0, 3.0]])
     with pytest.raises(sim.ConfigError, match="spins must be zero"):  # kept, and the bed never settled
         sim.Simulation(small.replace(n_particles=1, rotation=False), [[2.5, 0.5]], spins=[1.0])
     # A parameter sweep by replace follows the paper's k_s = (2/7) k_n as the constructor does.

@@ -4,6 +4,7 @@ Plain numpy: arrays in, numbers out.
 """
 import numpy as np
 
+from tracker.arches import checked_supports
 from tracker.events import UNDEFINED
 
 # The bulk band leaves out the layers that order against the base and the rough free surface.
@@ -45,7 +46,10 @@ def undefined_slots(n_left, n_right) -> int:
 
 def z_support(n_left, n_right, n_mutual: int) -> float:
     """2 (R - M) / N: R defined support slots (a disk, wall or base), M mutually stable pairs."""
+    n_left, n_right = checked_supports(n_left, n_right)
     n = len(n_left)
+    if n == 0:
+        raise ValueError("z_support of a bed without disks")
     defined = 2 * n - undefined_slots(n_left, n_right)
     return 2.0 * (defined - n_mutual) / n
 

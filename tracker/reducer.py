@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.contacts import WALL_CODES, pair_keys
+from tracker.arches import checked_supports
+from tracker.contacts import WALL_CODES, key_pairs, pair_keys
 from tracker.digest import digest
 from tracker.events import CLOSE, OPEN, SIDE_LEFT, SIDE_RIGHT, UNDEFINED, EventBatch
 
@@ -32,6 +33,14 @@ class TrackerState:
     contact_step: int = 0
     support_step: int = 0
 
+    def __post_init__(self):
+        # Read-only views: states share arrays (a batch without contact events keeps the
+        # contacts it was given), so an edit in place would change every state that holds one.
+        for name in ("contacts", "n_left", "n_right"):
+            view = np.asarray(getattr(self, name)).view()
+            view.flags.writeable = False
+            object.__setattr__(self, name, view)
+
     @classmethod
     def initial(cls, n_particles: int) -> "TrackerState":
         """No contacts, every support undefined: the paper's start (Sec. III)."""
@@ -40,10 +49,18 @@ class TrackerState:
 
     @classmethod
     def from_configuration(cls, n_left, n_right, contact_keys, step: int = 0) -> "TrackerState":
-        """A state given outright (a bed that starts from another bed's saved configuration)."""
-        n_left = np.array(n_left, dtype=np.int64)
-        return cls(len(n_left), np.unique(np.asarray(contact_keys, dtype=np.int64)), n_left,
-                   np.array(n_right, dtype=np.int64), step, step)
+        """A state given outright (a bed that starts from another bed's saved configuration);
+        supports and contact keys are checked (ReplayError) as the events that would build them."""
+        try:
+            n_left, n_right = checked_supports(n_left, n_right)
+        except ValueError as exc:
+            raise ReplayError(str(exc)) from None
+        n = len(n_left)
+        keys = np.unique(np.asarray(contact_keys, dtype=np.int64))
+        i, j = key_pairs(n, keys)
+        if len(keys) and (keys.min() < 0 or np.any((i >= n) | ((j >= 0) & (j <= i)))):
+            raise ReplayError(f"a contact key does not name a pair of {n} disks (i < j) or a disk and a wall")
+        return cls(n, keys, n_left.copy(), n_right.copy(), step, step)
 
     def digest(self) -> str:
         return digest(self.n_left, self.n_right, self.contacts)
@@ -106,7 +123,7 @@ def _apply_supports(state: TrackerState, events: np.ndarray):
     _check_steps(state.support_step, events["step"], "support")
     i, side, old, new = events["i"], events["side"], events["old"], events["new"]
     bad = ((i < 0) | (i >= n) | ((side != SIDE_LEFT) & (side != SIDE_RIGHT)) | (old < UNDEFINED) | (old >= n)
-           | (new < UNDEFINED) | (new >= n) | (old == new))
+           | (new < UNDEFINED) | (new >= n) | (old == new) | (new == i))
     if np.any(bad):
         k = int(np.argmax(bad))
         raise ReplayError(f"support event {k} is impossible (disk {int(i[k])}, side {int(side[k])}, "
