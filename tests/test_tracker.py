@@ -54,6 +54,9 @@ def test_inputs_that_describe_no_bed_are_refused():
         TrackerState.from_configuration([99, U, U], [U, U, U], [])
     with pytest.raises(ReplayError, match="does not name a pair"):
         TrackerState.from_configuration([U, U, U], [U, U, U], [10**6])
+    # Positions as two rows x, y (as a table's columns stack): spans returned [0.0] silently.
+    with pytest.raises(ValueError, match=r"shape \(N, 2\)"):
+        A.spans(np.zeros((2, 5)), [np.array([0, 1])])
 
 
 @pytest.mark.parametrize("contacts,supports,message", [

@@ -9,22 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracker.events import UNDEFINED
-
-
-def checked_supports(n_left, n_right) -> tuple[np.ndarray, np.ndarray]:
-    """n_left and n_right as int64 arrays, after checking that they describe one bed: the same
-    length N, each entry a disk index, -1 (wall or base) or -2 (undefined), none the disk itself."""
-    n_left, n_right = np.asarray(n_left), np.asarray(n_right)
-    if n_left.ndim != 1 or n_left.shape != n_right.shape:
-        raise ValueError(f"n_left and n_right must be 1-D of one length, got shapes {n_left.shape} and {n_right.shape}")
-    n = len(n_left)
-    for name, a in (("n_left", n_left), ("n_right", n_right)):
-        if a.size and (a.dtype.kind not in "iu" or a.min() < UNDEFINED or a.max() >= n):
-            raise ValueError(f"{name} must hold disk indices below {n}, -1 or -2")
-        if np.any(a == np.arange(n)):
-            raise ValueError(f"{name} makes disk {int(np.argmax(a == np.arange(n)))} its own support")
-    return n_left.astype(np.int64), n_right.astype(np.int64)
+from tracker.inputs import checked_positions, checked_supports
 
 
 def mutual_pairs(n_left, n_right) -> np.ndarray:
@@ -86,5 +71,5 @@ def size_distribution(n: int, arch_list) -> np.ndarray:
 
 def spans(positions, arch_list) -> np.ndarray:
     """Horizontal span |x(right end) - x(left end)| of each arch, in d."""
-    x = np.asarray(positions)[:, 0]
+    x = checked_positions(positions)[:, 0]
     return np.array([abs(x[m[-1]] - x[m[0]]) for m in arch_list], dtype=np.float64)

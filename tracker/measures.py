@@ -4,7 +4,7 @@ Plain numpy: arrays in, numbers out.
 """
 import numpy as np
 
-from tracker.arches import checked_supports
+from tracker.inputs import checked_positions, checked_supports
 from tracker.events import UNDEFINED
 
 # The bulk band leaves out the layers that order against the base and the rough free surface.
@@ -28,6 +28,7 @@ def disk_area_between(y: np.ndarray, radius: float, lo: float, hi: float) -> np.
 
 def packing_fraction(positions: np.ndarray, box_width: float, diameter: float = 1.0) -> float:
     """phi: disk area inside the bulk band over the band's area (disks clipped exactly)."""
+    positions = checked_positions(positions)
     lo, hi = band(positions[:, 1], diameter)
     if hi <= lo:
         return float("nan")

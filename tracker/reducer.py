@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.arches import checked_supports
 from tracker.contacts import WALL_CODES, key_pairs, pair_keys
 from tracker.digest import digest
 from tracker.events import CLOSE, OPEN, SIDE_LEFT, SIDE_RIGHT, UNDEFINED, EventBatch
+from tracker.inputs import checked_supports
 
 
 class ReplayError(ValueError):

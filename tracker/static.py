@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from tracker.events import BASE, LEFT_WALL, RIGHT_WALL, WALL
+from tracker.inputs import checked_positions
 
 
 def contact_point(positions, i: int, partner: int, box_width: float) -> tuple[float, float]:
@@ -80,7 +81,7 @@ def static_supports(positions, contact_keys, box_width: float, criterion: str, s
     """
     if criterion not in CRITERIA:
         raise ValueError(f"unknown static criterion {criterion!r} (known: {', '.join(CRITERIA)})")
-    positions = np.asarray(positions, dtype=np.float64)
+    positions = checked_positions(positions)
     n = len(positions)
     partners = partners_of(n, contact_keys)
     n_left = np.full(n, -2, np.int64)
