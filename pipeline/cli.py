@@ -100,7 +100,6 @@ def cmd_record(args) -> int:
         raise UsageError(f"--workers must be at least 1, got {workers}")
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler is the address of a Dask scheduler: give --executor dask too")
-    check_executor(args.executor, args.scheduler)
     if args.gamma is not None and args.taps is None and not args.resume:
         raise UsageError("--gamma is the Gamma of --taps: give --taps too")
     if args.resume:

@@ -215,7 +215,7 @@ def _dask_client(scheduler: str):
 
 
 def _pool(executor: str, workers: int, scheduler: str | None):
-    check_executor(executor, scheduler)
+    """The executor run_experiment checked (check_executor) on entry."""
     if executor == "local":
         # numba's threading layers are not fork-safe: workers start fresh ("spawn").
         return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),

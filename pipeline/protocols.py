@@ -121,8 +121,7 @@ def _validate(p: Protocol) -> None:
                           "(check constant_taps, cycles and gamma_max / delta_gamma)")
     # Each tap is SineTap.from_gamma(Gamma, omega), as pipeline.record makes it: its amplitude
     # Gamma / omega^2 and its half period pi / omega must be ordinary numbers.
-    ramp = (p.delta_gamma, p.gamma_max) if p.kind == "annealing" else ()
-    for g in (*ramp, *p.constant_gammas) if p.kind != "deposit" else ():
+    for g in _tap_gammas(p):
         try:
             tap = SineTap.from_gamma(g, 0.0, p.omega)
             amplitude, ok = tap.amplitude, 0 < tap.amplitude < math.inf and 0 < tap.t_end < math.inf
@@ -131,6 +130,14 @@ def _validate(p: Protocol) -> None:
         if not ok:
             raise ConfigError(f"protocol.omega = {p.omega!r} makes a tap of Gamma {g:g} move the box by "
                               f"{amplitude:g} d: use an omega near the paper's 2")
+
+
+def _tap_gammas(p: Protocol) -> tuple[float, ...]:
+    """The Gammas that bound the protocol's taps: the ramp's smallest and largest, and each
+    constant run's (none for a deposit)."""
+    if p.kind == "deposit":
+        return ()
+    return ((p.delta_gamma, p.gamma_max) if p.kind == "annealing" else ()) + p.constant_gammas
 
 
 def _taps_per_bed(p: Protocol) -> int:
@@ -207,8 +214,7 @@ class Experiment:
         # At its fastest the base moves Gamma / omega per unit time; a step that moves it by
         # max_overlap or more drives any disk it meets beyond the overlap limit at once, so the
         # run would stop in its first tap with an overlap error.
-        gammas = (p.gamma_max,) if p.kind == "annealing" else ()
-        for g in (*gammas, *p.constant_gammas) if p.kind != "deposit" else ():
+        for g in _tap_gammas(p):
             shift = SineTap.from_gamma(g, 0.0, p.omega).amplitude * p.omega * scene.dt
             if shift >= scene.max_overlap * scene.diameter:
                 raise ConfigError(f"a tap of Gamma {g:g} moves the base {shift / scene.diameter:.3g} d in one step "

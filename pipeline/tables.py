@@ -21,6 +21,7 @@ Definitions:
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import zlib
 from pathlib import Path
@@ -30,10 +31,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline import recording
+from pipeline.protocols import Protocol
 from pipeline.replay import replay_log
 from tracker import arches as A
 from tracker.contacts import per_disk_counts
 from tracker.measures import packing_fraction, z_support, z_support_eq1
+from sim import Scene
 from tracker.static import CRITERIA, agreement, static_supports
 
 RUNS = pa.schema([
@@ -95,6 +98,11 @@ def _arch_rows(rows: _Rows, run, bed, tap, gamma, criterion, arch_list, x) -> No
                  span=abs(xr - xl), x_left=xl, x_right=xr, members=[int(m) for m in members])
 
 
+_SCENE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
+_OMEGA_DEFAULT = next(f.default for f in dataclasses.fields(Protocol) if f.name == "omega")
+_RUN_SCENE_KEYS = [name for name in RUNS.names if name in _SCENE_DEFAULTS and name != "seed"]
+
+
 def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
     """Every table of the recording in `folder` (or of one log file)."""
     folder = Path(folder)
@@ -103,19 +111,15 @@ def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
     for log in recording.logs(folder):
         result = replay_log(log, keep_frames=True)
         info = result.run
-        scene = info["scene"]
+        # A log written before a key existed ran its default.
+        scene = {**_SCENE_DEFAULTS, **info["scene"]}
         bed = int(info.get("bed", 0))
         n = int(scene["n_particles"])
-        rows["runs"].add(run=run, bed=bed, seed=int(info["seed"]), kind=info.get("kind", "deposit"), n_particles=n,
-                         box_width=scene["box_width"], diameter=scene["diameter"], mass=scene["mass"],
-                         gravity=scene["gravity"], mu=scene["mu"], k_n=scene["k_n"], gamma_n=scene["gamma_n"],
-                         k_s=scene["k_s"], gamma_s=scene["gamma_s"], dt=scene["dt"],
+        start = info.get("start", {"log": "", "tap": -1})
+        rows["runs"].add(run=run, bed=bed, seed=int(info["seed"]), kind=info.get("kind", "deposit"),
                          program_version=info["program_version"],
-                         # Logs written before these keys existed ran the defaults.
-                         tilt_degrees=scene.get("tilt_degrees", 0.0), rotation=scene.get("rotation", True),
-                         dashpot_velocity=scene.get("dashpot_velocity", "predicted"),
-                         omega=info.get("protocol", {}).get("omega", 2.0),
-                         start_log=info.get("start", {}).get("log", ""), start_tap=info.get("start", {}).get("tap", -1))
+                         omega=info["protocol"].get("omega", _OMEGA_DEFAULT), start_log=start["log"],
+                         start_tap=start["tap"], **{key: scene[key] for key in _RUN_SCENE_KEYS})
         for t in result.taps:
             if t.frame is None:
                 continue  # the log was cut between this tap's /taps message and its frame

@@ -57,10 +57,9 @@ class TrackerState:
             raise ReplayError(str(exc)) from None
         n = len(n_left)
         keys = np.unique(np.asarray(contact_keys, dtype=np.int64))
-        i, j = key_pairs(n, keys)
-        if len(keys) and (keys.min() < 0 or np.any((i >= n) | ((j >= 0) & (j <= i)))):
+        if np.any(_impossible_pairs(n, *key_pairs(n, keys))):
             raise ReplayError(f"a contact key does not name a pair of {n} disks (i < j) or a disk and a wall")
-        return cls(n, keys, n_left.copy(), n_right.copy(), step, step)
+        return cls(n, keys, n_left, n_right, step, step)
 
     def digest(self) -> str:
         return digest(self.n_left, self.n_right, self.contacts)
@@ -88,13 +87,18 @@ def _check_steps(last: int, steps: np.ndarray, what: str) -> None:
         raise ReplayError(f"{what} event at step {int(steps[0])} comes after step {last}")
 
 
+def _impossible_pairs(n: int, i, j) -> np.ndarray:
+    """Which (i, j) name no contact of n disks: disk pairs come as i < j, walls as j < 0."""
+    return (i < 0) | (i >= n) | (j < -WALL_CODES) | (j >= n) | ((j >= 0) & (j <= i))
+
+
 def _apply_contacts(state: TrackerState, events: np.ndarray) -> np.ndarray:
     if len(events) == 0:
         return state.contacts
     n = state.n_particles
     _check_steps(state.contact_step, events["step"], "contact")
     i, j, kind = events["i"], events["j"], events["kind"]
-    bad = (i < 0) | (i >= n) | (j < -WALL_CODES) | (j >= n) | ((j >= 0) & (j <= i)) | ((kind != OPEN) & (kind != CLOSE))
+    bad = _impossible_pairs(n, i, j) | ((kind != OPEN) & (kind != CLOSE))
     if np.any(bad):
         k = int(np.argmax(bad))
         raise ReplayError(f"contact event {k} names an impossible pair ({int(i[k])}, {int(j[k])}) or kind {int(kind[k])}")
