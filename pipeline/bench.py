@@ -1,7 +1,7 @@
 """Benchmarks on the reference scene (`arches bench`, `make bench`), in groups:
 
-- sim: steps/s and particle-steps/s in the falling phase and in the dense settled bed, the time
-  to settle a deposit, for several Verlet skins (a skin near zero is a cell list every step);
+- sim: the Verlet skin's cost over a deposit and two taps, every skin on the same trajectory
+  in paired chunks (a skin near zero is a cell list every step);
 - features: the cost of each feature (friction, rotation, support tracking, events, a moving
   box, frames in the log), each kernel variant compiled without what it does not use;
 - log: recording every topic against the same run unlogged, events and bytes per tap, replay
@@ -55,17 +55,6 @@ def machine() -> str:
         pass
     return (f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"numpy {np.__version__}, numba {numba.__version__}, single thread")
-
-
-def _rate(sim: Simulation, steps: int, repeats: int = 3) -> float:
-    """Best steps per CPU second of `repeats` runs of `steps` steps (the state moves on between
-    them). CPU time, not wall: on a shared machine the wall clock also counts waiting for a core."""
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.process_time()
-        sim.run(steps)
-        best = max(best, steps / (time.process_time() - t0))
-    return best
 
 
 def _settled_copy(scene: Scene, bed: Simulation, events: bool = False, supports: bool = True) -> Simulation:
@@ -154,45 +143,100 @@ def _write_section(path: Path, name: str, text: str, quick: bool, minutes: float
     path.write_text(new)
 
 
+# The skin's figures come from the work a run does, not from a frozen bed: the deposit from
+# the random start and one tap at each of these Gammas (the ramp's middle and the strong end,
+# where a tap takes the most steps), in chunks of this many steps.
+SKIN_TAP_GAMMAS = (2.0, 5.0)
+CHUNK_SKINS = 2000
+QUICK_STEPS_SKINS = 20_000  # --quick: each workload stops here
+
+
 def bench_simulator(scene: Scene, quick: bool, skins) -> None:
-    steps = 5000 if quick else 20000
-    n = scene.n_particles
-    bed = Simulation.random(scene)
-    report = deposit(bed)
-    print(f"deposit from the random start: {report.sim_time:.1f} sqrt(d/g) simulated, "
-          f"{report.steps} steps in {report.wall_seconds:.1f} s ({report.steps_per_second:,.0f} steps/s), "
-          f"{'at rest' if report.at_rest else 'NOT at rest'}, phi = {report.phi:.4f}, z = {report.z:.3f}")
+    """The Verlet skin's cost, in paired chunks: every skin gives the same trajectory bit for
+    bit (sim/neighbours.py), so chunk k is the same work for every skin and only the list's
+    upkeep differs; the skins run it in turns, as the features do (_paired_rounds)."""
+    ref = scene.skin if scene.skin in skins else skins[0]
+    limit = QUICK_STEPS_SKINS if quick else None
 
+    def sink(_batch):  # events on, as in a recording; their rows are not needed here
+        pass
+
+    def run_chunk(s):
+        return s.run_until_settled(CHUNK_SKINS)
+
+    def until_settled(rounds, last):  # every skin settles at the same step, so the last one run tells
+        return not (rounds and last.settled) and (limit is None or rounds * CHUNK_SKINS < limit)
+
+    def workload(name, sims):
+        start = sims[ref].step
+        seconds, last = _paired_rounds(sims, run_chunk, until_settled)
+        same = all(np.array_equal(s.positions, sims[ref].positions) for s in sims.values())
+        print(f"- {name}: {sims[ref].step - start:,} steps, "
+              f"{'settled' if last[ref].settled else 'stopped before settling'}; every skin ends "
+              f"{'bitwise at the same positions' if same else 'at DIFFERENT positions'}", flush=True)
+        workloads[name] = (sims, seconds, sims[ref].step - start)
+
+    print(f"Reference scene, supports and events on; every workload runs each skin in chunks of {CHUNK_SKINS} "
+          "steps, in turns whose order rotates by one skin per round, in CPU time. Speed against skin "
+          f"{ref:g}: the median over rounds of (skin {ref:g}'s seconds / the skin's) in the same round; the "
+          "middle half of those ratios in brackets. Rebuilds: Verlet-list builds per 1000 steps.")
     print()
-    print("| skin (d) | falling steps/s | falling particle-steps/s | dense steps/s | dense particle-steps/s |")
-    print("|---|---|---|---|---|")
-    rows = {skin: (Simulation.random(scene.replace(skin=skin)), _settled_copy(scene.replace(skin=skin), bed))
-            for skin in skins}
-    best = {skin: [0.0, 0.0] for skin in skins}
-    # Each falling bed is timed once per round, so round k of every skin covers the same part
-    # of the fall; the rounds interleave all skins so that drifts of the machine hit all alike.
-    for _ in range(3):
-        for skin, (falling, dense) in rows.items():
-            best[skin][0] = max(best[skin][0], _rate(falling, steps, 1))
-            best[skin][1] = max(best[skin][1], _rate(dense, steps, 1))
-    for skin, (falling, dense) in best.items():
+    workloads = {}
+    workload("deposit from the random start",
+             {skin: Simulation.random(scene.replace(skin=skin), event_sink=sink) for skin in skins})
+    bed = workloads["deposit from the random start"][0][ref].checkpoint()
+    for gamma in SKIN_TAP_GAMMAS:
+        sims = {skin: Simulation.from_checkpoint(scene.replace(skin=skin), bed, event_sink=sink) for skin in skins}
+        for s in sims.values():
+            s.set_box_motion(SineTap.from_gamma(gamma, t_start=s.time))
+        workload(f"a tap at Gamma {gamma:g} of the deposited bed", sims)
+    print()
+    names = list(workloads)
+    print("| skin (d) | " + " | ".join(f"{name}: us per step, speed against {ref:g}" for name in names)
+          + " | rebuilds per 1000 steps |")
+    print("|---|" + "---|" * len(names) + "---|")
+    for skin in skins:
+        cells, rebuilds = [], []
+        for name in names:
+            sims, seconds, steps = workloads[name]
+            q = _ratios(seconds, ref)[skin]
+            cells.append(f"{sum(seconds[skin]) / steps * 1e6:.2f}, {_median(q):.3f} ({_middle_half(q, '.3f')})")
+            rebuilds.append(f"{1000 * sims[skin].n_rebuilds / steps:.1f}")
         label = f"{skin:g}" + (" (cell list every step)" if skin < 1e-3 else "")
-        print(f"| {label} | {falling:,.0f} | {falling * n:,.3g} | {dense:,.0f} | {dense * n:,.3g} |", flush=True)
+        print(f"| {label} | " + " | ".join(cells) + f" | {', '.join(rebuilds)} |", flush=True)
+    print()
+    print("The cost of supports and events, of friction and rotation: see the features group.")
 
-    print()
-    variants = {"no supports, no events": (False, False), "supports": (True, False),
-                "supports and events": (True, True)}
-    sims = {name: _settled_copy(scene, bed, events=ev, supports=sup) for name, (sup, ev) in variants.items()}
-    rates = {name: 0.0 for name in sims}
-    for _ in range(3):  # interleaved, best of three: drifts of the machine hit every variant alike
-        for name, s in sims.items():
-            rates[name] = max(rates[name], _rate(s, steps, 1))
-            s.take_events()
-    base = rates["no supports, no events"]
-    print(f"dense bed, skin {scene.skin} d, best of 3 interleaved runs of {steps} steps, in CPU time:")
-    print()
-    for name, rate in rates.items():
-        print(f"- {name}: {rate:,.0f} steps/s ({rate / base:.3f} of the plain run)")
+
+def _paired_rounds(sims: dict, run_chunk, more) -> dict:
+    """CPU seconds of each simulation's chunks, and each one's last chunk's result: every round
+    runs each once, in an order that turns by one per round, while more(rounds done, the first
+    simulation's last result) holds. Paired chunks let the machine's slow spells, which swing
+    best-of-N timings by tens of percent on this VM, hit both sides of each ratio alike."""
+    names = list(sims)
+    seconds = {name: [] for name in names}
+    last = {}
+    rounds = 0
+    while more(rounds, last.get(names[0])):
+        for name in names[rounds % len(names):] + names[:rounds % len(names)]:
+            t0 = time.process_time()
+            last[name] = run_chunk(sims[name])
+            seconds[name].append(time.process_time() - t0)
+        rounds += 1
+    return seconds, last
+
+
+def _ratios(seconds: dict, base) -> dict:
+    """Per name, the sorted ratios (base's seconds / its seconds) of the paired rounds."""
+    return {name: sorted(b / t for b, t in zip(seconds[base], seconds[name])) for name in seconds}
+
+
+def _median(values) -> float:
+    return float(np.median(values))
+
+
+def _middle_half(q: list, fmt: str) -> str:
+    return f"{q[len(q) // 4]:{fmt}} .. {q[(3 * len(q)) // 4]:{fmt}}"
 
 
 # The features' differences are a few percent: more rounds than elsewhere steady the best of them.
@@ -249,17 +293,13 @@ def bench_features(scene: Scene, quick: bool) -> None:
                     mu=0.0, rotation=False),
     }
     names = list(sims)
-    seconds = {name: [] for name in names}
-    for r in range(rounds):
-        for name in names[r % len(names):] + names[:r % len(names)]:
-            t0 = time.process_time()
-            sims[name].run(CHUNK_FEATURES)
-            seconds[name].append(time.process_time() - t0)
-            sims[name].take_events()
-    speed = {name: sorted(b / t for b, t in zip(seconds[base], seconds[name])) for name in names}
 
-    def median(values):
-        return float(np.median(values))
+    def run_chunk(s):
+        s.run(CHUNK_FEATURES)
+        s.take_events()
+
+    seconds, _ = _paired_rounds(sims, run_chunk, lambda done, _last: done < rounds)
+    speed = _ratios(seconds, base)
 
     print(f"Dense settled bed ({scene.n_particles} disks), {rounds} rounds of {CHUNK_FEATURES} steps per row, "
           "in CPU time; each round runs every row once, in an order that turns by one row per round. "
@@ -271,15 +311,15 @@ def bench_features(scene: Scene, quick: bool) -> None:
     print("|---|---|---|---|")
     for name in names:
         q = speed[name]
-        print(f"| {name} | {median(seconds[name]) / CHUNK_FEATURES * 1e6:.2f} | {median(q) - 1:+.1%} | "
-              f"{q[len(q) // 4] - 1:+.1%} .. {q[(3 * len(q)) // 4] - 1:+.1%} |")
-    branch = median([a / b for a, b in zip(seconds["no friction (mu = 0)"], seconds["mu = 0 through the friction variant"])])
+        print(f"| {name} | {_median(seconds[name]) / CHUNK_FEATURES * 1e6:.2f} | {_median(q) - 1:+.1%} | "
+              f"{_middle_half([x - 1 for x in q], '+.1%')} |")
+    branch = _median([a / b for a, b in zip(seconds["no friction (mu = 0)"], seconds["mu = 0 through the friction variant"])])
     print()
     print(f"A frictionless scene through the variant with friction compiled in runs at {branch:.3f} of the "
           f"speed of the variant without it (median of paired rounds): that difference is what a run-time "
           f"branch would cost; arches picks the variant without it (Simulation._features). The moving-box "
-          f"path runs at {median(speed['moving-box code path (a tap of amplitude 0)']):.3f} of the speed at "
-          f"rest, against {median(speed[copy]):.3f} "
+          f"path runs at {_median(speed['moving-box code path (a tap of amplitude 0)']):.3f} of the speed at "
+          f"rest, against {_median(speed[copy]):.3f} "
           f"for a second copy of the same.")
     _bench_frames(scene, quick)
 
@@ -294,27 +334,25 @@ def _bench_frames(scene: Scene, quick: bool) -> None:
     from pipeline.record import record_bed
 
     small = scene.replace(n_particles=128, fill_height=40.0)
-    seconds = {0: [], 1000: []}
     size = {}
+    rounds = 1 if quick else 9
     with tempfile.TemporaryDirectory() as tmp:
-        rounds = 1 if quick else 9
-        for r in range(rounds):
-            for every in (0, 1000) if r % 2 == 0 else (1000, 0):
-                log = Path(tmp) / f"frames-{every}" / "bed.mcap"
-                log.parent.mkdir(exist_ok=True)
-                log.unlink(missing_ok=True)
-                t0 = time.process_time()
-                record_bed(small, log, protocol=Protocol(kind="deposit", constant_gammas=(), frames_every=every))
-                seconds[every].append(time.process_time() - t0)
-                size[every] = log.stat().st_size / 1024
-    plain, framed = float(np.median(seconds[0])), float(np.median(seconds[1000]))
-    ratios = sorted(f / p for f, p in zip(seconds[1000], seconds[0]))
+        def log_deposit(every):
+            log = Path(tmp) / f"frames-{every}" / "bed.mcap"
+            log.parent.mkdir(exist_ok=True)
+            log.unlink(missing_ok=True)
+            record_bed(small, log, protocol=Protocol(kind="deposit", constant_gammas=(), frames_every=every))
+            size[every] = log.stat().st_size / 1024
+
+        seconds, _ = _paired_rounds({0: 0, 1000: 1000}, log_deposit, lambda done, _last: done < rounds)
+    plain, framed = _median(seconds[0]), _median(seconds[1000])
+    ratios = _ratios(seconds, 1000)[0]  # with frames against without
     print()
-    print(f"Frames (CPU time, {rounds} rounds, each logging both in turns that alternate): logging the deposit "
+    print(f"Frames (CPU time, {rounds} rounds, each logging both, in turns that alternate): logging the deposit "
           f"of a {small.n_particles}-disk bed without frames took {plain:.2f} s (median; {size[0]:,.0f} KiB), "
           f"with a frame every 1000 steps {framed:.2f} s ({size[1000]:,.0f} KiB): "
-          f"{float(np.median(ratios)) - 1:+.1%} (median of the paired rounds; middle half "
-          f"{ratios[len(ratios) // 4] - 1:+.1%} .. {ratios[(3 * len(ratios)) // 4] - 1:+.1%}).")
+          f"{_median(ratios) - 1:+.1%} (median of the paired rounds; middle half "
+          f"{_middle_half([x - 1 for x in ratios], '+.1%')}).")
 
 
 def bench_logging(scene: Scene, quick: bool) -> None:

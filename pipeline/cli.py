@@ -88,6 +88,7 @@ def cmd_deposit(args) -> int:
 
 def cmd_record(args) -> int:
     import os
+    from dataclasses import replace
     from pathlib import Path
 
     from pipeline import recording
@@ -136,16 +137,15 @@ def cmd_record(args) -> int:
             gamma = 1.0 if args.gamma is None else args.gamma
             if not gamma > 0:
                 raise UsageError(f"--gamma must be positive, got {gamma}")
-            experiment = Experiment(experiment.scene, Protocol(
-                kind="taps", constant_gammas=(gamma,), constant_taps=args.taps,
-                frames_every=experiment.protocol.frames_every), experiment.name)
+            # Which taps, not how each is run: beds, omega, the settle criterion, max_tap_steps and
+            # frames_every stay those of --config.
+            experiment = Experiment(experiment.scene, replace(
+                experiment.protocol, kind="taps", constant_gammas=(gamma,), constant_taps=args.taps), experiment.name)
         if args.seed is not None:
             experiment = Experiment(experiment.scene.replace(seed=args.seed), experiment.protocol, experiment.name)
         if args.frames_every is not None:
             if args.frames_every < 0:
                 raise UsageError(f"--frames-every must not be negative, got {args.frames_every}")
-            from dataclasses import replace
-
             experiment = Experiment(experiment.scene, replace(experiment.protocol, frames_every=args.frames_every),
                                     experiment.name)
         out = Path(args.out) if args.out else Path("recordings") / experiment.name
@@ -333,7 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
     record.add_argument("--out", help="recording folder (default: recordings/NAME)")
     record.add_argument("--seed", type=_seed, help="seed of the first bed (overrides the scene's)")
-    record.add_argument("--taps", type=int, help="instead of the protocol: the deposit, then this many taps")
+    record.add_argument("--taps", type=int, help="instead of the protocol's taps: the deposit, then this many "
+                        "taps (its other settings, such as beds and the settle criterion, are kept)")
     record.add_argument("--gamma", type=float, help="Gamma = A w^2 of those taps, in g (default 1)")
     record.add_argument("--workers", type=int, help="beds run in this many processes (default: all cores)")
     record.add_argument("--executor", choices=["local", "dask"], default="local",

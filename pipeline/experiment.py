@@ -22,7 +22,7 @@ from pipeline import recording
 from pipeline.beds import bed_tasks
 from pipeline.deposit import phi_text
 from pipeline.projection import eta_seconds
-from pipeline.protocols import Experiment
+from pipeline.protocols import Experiment, experiment_from_dict
 from pipeline.record import BedOutcome, BedTask, resumable_log, run_bed, watch_coordinator
 
 POLL_SECONDS = 0.5
@@ -42,8 +42,6 @@ def manifest_entry(task: BedTask) -> dict:
 
 
 def experiment_of_manifest(folder: Path) -> Experiment:
-    from pipeline.protocols import experiment_from_dict
-
     manifest = recording.read_manifest(folder)
     data = {k: manifest[k] for k in ("name", "scene", "protocol") if k in manifest}
     if "scene" not in data or "protocol" not in data:
@@ -136,10 +134,9 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                 for task in [t for t in pending if _ready(t, by_log, finished)]:
                     pending.remove(task)
                     running[pool.submit(run_bed, task)] = task
-                if not running:  # a parent failed: its constant runs cannot start
-                    for task in pending:
-                        finish(BedOutcome(task.bed, "failed: its parent bed did not reach the start tap", 0))
-                    break
+                # Never idle with beds pending: a bed without a parent is ready at once, and one
+                # with a parent once the parent has finished (a child of a failed parent then
+                # fails on its own, "cannot start from its parent").
                 done = [f for f in running if f.done()]  # concurrent.futures and dask futures alike
                 if not done:
                     time.sleep(POLL_SECONDS)

@@ -130,7 +130,7 @@ class LogReader:
     def messages(self) -> Iterator[tuple[str, int, object]]:
         """(topic, log_time, decoded value) in file order."""
         for topic, ns, data in self.raw_messages():
-            yield topic, ns, self._decode(topic, data)
+            yield topic, ns, self.decode(topic, data)
 
     def raw_messages(self) -> Iterator[tuple[str, int, bytes]]:
         """(topic, log_time, undecoded bytes) in file order, up to the end or the cut."""
@@ -164,9 +164,7 @@ class LogReader:
                             yield topic, record.log_time, record.data
 
     def decode(self, topic: str, data: bytes):
-        return self._decode(topic, data)
-
-    def _decode(self, topic: str, data: bytes):
+        """One message of this topic decoded from its bytes (LogError if it cannot be)."""
         try:
             if topic in S.JSON_SCHEMAS:
                 value = json.loads(data)

@@ -71,6 +71,10 @@ RUN_SCHEMA = {
         "protocol": {"type": "object"},
         "seed": {"type": "integer"},
         "bed": {"type": "integer"},
+        "kind": {"enum": ["annealing", "deposit", "constant"]},
+        "schedule": {"type": "integer"},  # saved configurations the bed is to reach, tap 0 included
+        "start": {"type": "object", "required": ["log", "tap"],  # a constant run's parent and tap
+                  "properties": {"log": {"type": "string"}, "tap": {"type": "integer"}}},
         "units": {"type": "object"},
     },
 }
@@ -82,7 +86,9 @@ TAP_SCHEMA = {
     "properties": {
         "event": {"enum": ["started", "settled", "unsettled"]},
         "tap": {"type": "integer"},
-        "phase": {"type": "string"},
+        "phase": {"enum": ["deposit", "up", "down", "start", "constant"]},
+        "branch": {"enum": ["deposit", "irreversible", "reversible", "constant"]},
+        "cycle": {"type": "integer"},
         "gamma": {"type": "number"},
         "amplitude": {"type": "number"},
         "step": {"type": "integer"},
@@ -92,6 +98,8 @@ TAP_SCHEMA = {
         "n_contacts": {"type": "integer"},
         "n_supported": {"type": "integer"},
         "n_undefined_slots": {"type": "integer"},
+        "phi": {"type": "number"},
+        "z": {"type": "number"},
     },
 }
 JSON_SCHEMAS = {RUN: ("arches.Run", RUN_SCHEMA), TAPS: ("arches.Tap", TAP_SCHEMA)}

@@ -153,7 +153,7 @@ class TapSpec:
     """One saved configuration of a bed: tap 0 is the deposit (or a constant run's start)."""
 
     tap: int
-    phase: str  # deposit / up / down / constant
+    phase: str  # deposit / up / down / start / constant
     cycle: int
     branch: str  # deposit / irreversible / reversible / constant
     gamma: float

@@ -28,8 +28,8 @@ from pipeline.recording import bed_log_name
 from sim import Scene, Simulation, SimulationError, SineTap
 from tracker.contacts import contact_set
 from tracker.digest import digest
-from tracker.events import UNDEFINED, EventBatch
-from tracker.measures import coordination, packing_fraction
+from tracker.events import EventBatch
+from tracker.measures import coordination, packing_fraction, supported_disks, undefined_slots
 
 
 def simple_schedule(gammas=()) -> tuple[TapSpec, ...]:
@@ -327,8 +327,7 @@ def _save(writer: LogWriter, sim: Simulation, spec: TapSpec, amplitude: float, s
     entry = SavedTap(
         tap=spec.tap, phase=spec.phase, branch=spec.branch, gamma=spec.gamma, settled=settled, settle_steps=steps,
         step=sim.step, time=sim.time, digest=d, n_contacts=len(contacts),
-        n_supported=int(np.count_nonzero((n_left != UNDEFINED) & (n_right != UNDEFINED))),
-        n_undefined_slots=int(np.count_nonzero(n_left == UNDEFINED) + np.count_nonzero(n_right == UNDEFINED)),
+        n_supported=supported_disks(n_left, n_right), n_undefined_slots=undefined_slots(n_left, n_right),
         phi=packing_fraction(pos, scene.box_width, scene.diameter),
         z=coordination(scene.n_particles, contacts["i"], contacts["j"]))
     writer.tap(sim.time, event="settled" if settled else "unsettled", tap=spec.tap, phase=spec.phase,

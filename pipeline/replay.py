@@ -11,7 +11,8 @@ from pipeline import log_schema as S
 from pipeline.log_reader import LogError, LogReader
 from tracker import arches as A
 from tracker.contacts import pair_keys
-from tracker.events import UNDEFINED, EventBatch, contact_batch, support_batch
+from tracker.events import EventBatch, contact_batch, support_batch
+from tracker.measures import supported_disks
 from tracker.reducer import ReplayError, TrackerState, reduce
 
 
@@ -38,8 +39,7 @@ class ReplayedTap:
 
     @property
     def n_supported(self) -> int:
-        s = self.state
-        return int(np.count_nonzero((s.n_left != UNDEFINED) & (s.n_right != UNDEFINED)))
+        return supported_disks(self.state.n_left, self.state.n_right)
 
     @property
     def arches(self) -> list[np.ndarray]:

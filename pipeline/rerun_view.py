@@ -19,10 +19,9 @@ import numpy as np
 from pipeline import recording
 from pipeline.log_reader import LogReader
 from pipeline.replay import replay_log
+from pipeline.tables import tap_measures
 from tracker import arches as A
-from tracker.contacts import per_disk_counts
 from tracker.events import UNDEFINED
-from tracker.measures import packing_fraction, z_support
 
 # Annotation classes: not in an arch, arches of 2, 3, 4 and 5+ disks.
 CLASSES = ((0, "not in an arch", (170, 170, 170)), (1, "arch of 2", (31, 119, 180)), (2, "arch of 3", (44, 160, 44)),
@@ -141,14 +140,10 @@ def _write_bed(rr, rec, log: Path, prefix: str, first: int, stop: int | None, su
         arch_list = A.arches(state.n_left, state.n_right)
         if pending and pending[0].tap == tap and pending[0].step == frame["step"]:
             t = pending.pop()
-            n = len(state.n_left)
             metric_taps.append(tap)
-            metrics["phi"].append(packing_fraction(np.column_stack([frame["x"], frame["y"]]), width, 2 * radius))
-            metrics["z"].append(float(per_disk_counts(n, state.contacts).sum() / n))
-            metrics["z_support"].append(z_support(state.n_left, state.n_right,
-                                                  len(A.mutual_pairs(state.n_left, state.n_right))))
-            metrics["arches_per_disk"].append(len(arch_list) / n)
-            metrics["gamma"].append(t.gamma)
+            measures = {**tap_measures(state, frame, scene, arch_list), "gamma": t.gamma}
+            for metric in METRICS:
+                metrics[metric].append(measures[metric])
         batch.add(tap, frame, state, arch_list)
         sent += 1
 
@@ -175,7 +170,9 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
     rec = rr.RecordingStream("arches", recording_id=f"arches-{name}")
     rec.set_log_time_enabled(False)
     rec.send_recording_start_time_nanos(0)
-    prefixes = [f"/bed-{k:03d}" for k in range(len(logs))]
+    # Named by the bed's number in its /run message, as the tables name it: a folder's missing
+    # logs are skipped, and a single log may be any bed of its recording.
+    prefixes = [f"/bed-{int(LogReader(log).run.get('bed', k)):03d}" for k, log in enumerate(logs)]
     views = [rrb.Spatial2DView(origin=p, name=p.strip("/")) for p in prefixes]
     blueprint = rrb.Blueprint(
         rrb.Horizontal(rrb.Tabs(*views), rrb.TimeSeriesView(origin="/metrics", name="metrics"), column_shares=[3, 2]),

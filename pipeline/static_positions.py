@@ -105,18 +105,18 @@ def static_contacts(xy: np.ndarray, d: np.ndarray, box_width: float, tolerance: 
 def analyse(path: Path, box_width: float, tolerance: float, diameter: float, seed: int, out: Path,
             criterion: str = "random") -> dict[str, Path]:
     """The arches table (both criteria) and the particles table (`criterion`) of a configuration."""
-    from pipeline.tables import ARCHES, PARTICLES, _arch_rows, _Rows, write_tables
+    from pipeline.tables import ARCHES, PARTICLES, arch_rows, Rows, write_tables
 
     xy, d = read_positions(path, diameter)
     keys = static_contacts(xy, d, box_width, tolerance)
     n = len(xy)
     run = path.stem
-    arches_rows, particle_rows = _Rows(ARCHES), _Rows(PARTICLES)
+    arches_rows, particle_rows = Rows(ARCHES), Rows(PARTICLES)
     counts = per_disk_counts(n, keys)
     for name in CRITERIA:
         left, right = static_supports(xy, keys, box_width, name, seed=seed)
         arch_list = A.arches(left, right)
-        _arch_rows(arches_rows, run, 0, 0, float("nan"), name, arch_list, xy[:, 0])
+        arch_rows(arches_rows, run, 0, 0, float("nan"), name, arch_list, xy[:, 0])
         if name == criterion:
             particle_rows.extend(run=run, bed=0, tap=0, particle=np.arange(n), x=xy[:, 0], y=xy[:, 1],
                                  n_left=left, n_right=right, arch=A.arch_labels(n, arch_list), contacts=counts)

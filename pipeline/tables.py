@@ -33,10 +33,12 @@ import pyarrow.parquet as pq
 from pipeline import recording
 from pipeline.protocols import Protocol
 from pipeline.replay import replay_log
+from tracker.reducer import TrackerState
 from tracker import arches as A
 from tracker.contacts import per_disk_counts
 from tracker.measures import packing_fraction, z_support, z_support_eq1
 from sim import Scene
+from sim.scene import disk_inertia
 from tracker.static import CRITERIA, agreement, static_supports
 
 RUNS = pa.schema([
@@ -72,7 +74,9 @@ def static_seed(seed: int, bed: int, tap: int) -> int:
     return zlib.crc32(f"{seed}/{bed}/{tap}".encode())
 
 
-class _Rows:
+class Rows:
+    """A table's rows gathered column by column, then made an arrow table of its schema."""
+
     def __init__(self, schema: pa.Schema):
         self.schema = schema
         self.columns = {name: [] for name in schema.names}
@@ -91,7 +95,8 @@ class _Rows:
                         schema=self.schema)
 
 
-def _arch_rows(rows: _Rows, run, bed, tap, gamma, criterion, arch_list, x) -> None:
+def arch_rows(rows: Rows, run, bed, tap, gamma, criterion, arch_list, x) -> None:
+    """One arches-table row per arch of a configuration (members left to right, x their centres)."""
     for k, members in enumerate(arch_list):
         xl, xr = float(x[members[0]]), float(x[members[-1]])
         rows.add(run=run, bed=bed, tap=tap, gamma=gamma, criterion=criterion, arch=k, size=len(members),
@@ -103,11 +108,27 @@ _OMEGA_DEFAULT = next(f.default for f in dataclasses.fields(Protocol) if f.name 
 _RUN_SCENE_KEYS = [name for name in RUNS.names if name in _SCENE_DEFAULTS and name != "seed"]
 
 
+def tap_measures(state: TrackerState, frame: dict, scene: dict, arch_list: list[np.ndarray]) -> dict:
+    """The taps table's measures of one saved configuration (DESIGN.md Sec. 4 and 8): its supports
+    and contacts (state), positions and velocities (frame), its arches (tracker.arches.arches)."""
+    n = len(state.n_left)
+    sizes = [len(a) for a in arch_list]
+    mass, diameter = scene["mass"], scene["diameter"]
+    ke = 0.5 * mass * float(np.sum(frame["vx"] ** 2 + frame["vy"] ** 2)) \
+        + 0.5 * disk_inertia(mass, diameter) * float(np.sum(frame["omega"] ** 2))
+    return dict(
+        phi=packing_fraction(np.column_stack([frame["x"], frame["y"]]), scene["box_width"], diameter),
+        z=float(per_disk_counts(n, state.contacts).sum() / n),
+        z_support=z_support(state.n_left, state.n_right, len(A.mutual_pairs(state.n_left, state.n_right))),
+        z_support_eq1=z_support_eq1(A.size_distribution(n, arch_list)), n_arches=len(arch_list),
+        arches_per_disk=len(arch_list) / n, mean_arch_size=float(np.mean(sizes)) if sizes else float("nan"), ke=ke / n)
+
+
 def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
     """Every table of the recording in `folder` (or of one log file)."""
     folder = Path(folder)
     run = folder.stem if folder.is_file() else folder.name
-    rows = {name: _Rows(schema) for name, schema in SCHEMAS.items()}
+    rows = {name: Rows(schema) for name, schema in SCHEMAS.items()}
     for log in recording.logs(folder):
         result = replay_log(log, keep_frames=True)
         info = result.run
@@ -127,20 +148,12 @@ def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
             x, y = t.frame["x"], t.frame["y"]
             positions = np.column_stack([x, y])
             arch_list = A.arches(s.n_left, s.n_right)
-            n_of_s = A.size_distribution(n, arch_list)
-            m = len(A.mutual_pairs(s.n_left, s.n_right))
             counts = per_disk_counts(n, s.contacts)
-            sizes = [len(a) for a in arch_list]
-            ke = 0.5 * scene["mass"] * float(np.sum(t.frame["vx"] ** 2 + t.frame["vy"] ** 2)) \
-                + 0.5 * scene["mass"] * scene["diameter"] ** 2 / 8 * float(np.sum(t.frame["omega"] ** 2))
             rows["taps"].add(
                 run=run, bed=bed, tap=t.tap, phase=t.phase, cycle=t.cycle, branch=t.branch, gamma=t.gamma,
                 amplitude=t.info.get("amplitude", 0.0), settled=t.settled, settle_steps=t.info.get("settle_steps", 0),
-                time=t.info.get("time", 0.0), phi=packing_fraction(positions, scene["box_width"], scene["diameter"]),
-                z=float(counts.sum() / n), z_support=z_support(s.n_left, s.n_right, m), z_support_eq1=z_support_eq1(n_of_s),
-                n_arches=len(arch_list), arches_per_disk=len(arch_list) / n,
-                mean_arch_size=float(np.mean(sizes)) if sizes else float("nan"), ke=ke / n)
-            _arch_rows(rows["arches"], run, bed, t.tap, t.gamma, "dynamic", arch_list, x)
+                time=t.info.get("time", 0.0), **tap_measures(s, t.frame, scene, arch_list))
+            arch_rows(rows["arches"], run, bed, t.tap, t.gamma, "dynamic", arch_list, x)
             rows["particles"].extend(
                 run=run, bed=bed, tap=t.tap, particle=np.arange(n), x=x, y=y, n_left=s.n_left, n_right=s.n_right,
                 arch=A.arch_labels(n, arch_list), contacts=counts)
@@ -148,7 +161,7 @@ def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
                 for criterion in CRITERIA:
                     left, right = static_supports(positions, s.contacts, scene["box_width"], criterion,
                                                   seed=static_seed(int(info["seed"]), bed, t.tap))
-                    _arch_rows(rows["arches"], run, bed, t.tap, t.gamma, criterion, A.arches(left, right), x)
+                    arch_rows(rows["arches"], run, bed, t.tap, t.gamma, criterion, A.arches(left, right), x)
                     rows["static_quality"].add(run=run, bed=bed, tap=t.tap, gamma=t.gamma, criterion=criterion,
                                                **agreement(left, right, s.n_left, s.n_right))
     return {name: r.table() for name, r in rows.items()}

@@ -16,23 +16,20 @@ KIND, AMPLITUDE, OMEGA, START = range(4)
 
 
 @helper
-def box_height(motion, t):
-    """Height and vertical velocity of the box at time t (the paper's tap, Sec. IV)."""
-    if motion[KIND] == SINE:
-        tau = t - motion[START]
-        if 0.0 <= tau <= math.pi / motion[OMEGA]:
-            w = motion[OMEGA]
-            return motion[AMPLITUDE] * math.sin(w * tau), motion[AMPLITUDE] * w * math.cos(w * tau)
-    return 0.0, 0.0
+def box_is_moving(motion, t):
+    """True while a tap is under way: the half period after its start (the settle count waits
+    for the box to stop)."""
+    return motion[KIND] == SINE and 0.0 <= t - motion[START] <= math.pi / motion[OMEGA]
 
 
 @helper
-def box_is_moving(motion, t):
-    """True while a tap is under way (the settle count waits for the box to stop)."""
-    if motion[KIND] == SINE:
+def box_height(motion, t):
+    """Height and vertical velocity of the box at time t (the paper's tap, Sec. IV)."""
+    if box_is_moving(motion, t):
         tau = t - motion[START]
-        return 0.0 <= tau <= math.pi / motion[OMEGA]
-    return False
+        w = motion[OMEGA]
+        return motion[AMPLITUDE] * math.sin(w * tau), motion[AMPLITUDE] * w * math.cos(w * tau)
+    return 0.0, 0.0
 
 
 @dataclass(frozen=True)

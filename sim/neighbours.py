@@ -1,10 +1,13 @@
 """Neighbour search: a Verlet list with skin, built from a cell list, that keeps contact springs.
 
 The list holds each pair (i, j), i < j, whose centres were closer than d + skin when it was
-built, sorted by i then j (CSR rows). It is rebuilt once some disk has moved more than skin / 2
-since the last build, so no pair that can touch is ever missing. Rebuilding merges the old and
-new sorted rows, so every pair that stays in the list keeps its tangential spring and its
-touching flag. The skin is chosen by measurement (benchmarks/bench_sim.py, README).
+built, and every pair that touched at the last step, sorted by i then j (CSR rows). The time step (sim.step) rebuilds it at the positions a
+step's forces are about to see whenever some disk would otherwise be more than skin / 2 from
+where the list was built, so no pair that touches is ever missing, whatever the skin, and a
+pair that does not touch adds nothing: every skin gives the same trajectory bit for bit.
+Rebuilding merges the old and new sorted rows, so every pair that stays in the list keeps its
+tangential spring and its touching flag. The skin only changes speed (`arches bench --only
+sim`, docs/benchmarks.md).
 """
 import numpy as np
 from sim.jit import kernel
@@ -13,7 +16,8 @@ from sim.jit import kernel
 @kernel
 def build_pairs(pos, cutoff, width, old_start, old_j, old_zeta, old_touch,
                 new_start, new_j, new_zeta, new_touch):
-    """Fill new_* with the pairs closer than cutoff; return their count, or -1 if new_j is full."""
+    """Fill new_* with the pairs closer than cutoff and the old list's touching ones; return
+    their count, or -1 if new_j is full."""
     n = pos.shape[0]
     ymin = pos[0, 1]
     ymax = pos[0, 1]
@@ -65,8 +69,21 @@ def build_pairs(pos, cutoff, width, old_start, old_j, old_zeta, old_touch,
                             return -1
                         new_j[m] = j
                         m += 1
-        # Rows are short (about 3 pairs in a dense bed): insertion sort beats anything else.
         lo = new_start[i]
+        # A pair that touched at the last force evaluation stays listed even beyond the cutoff,
+        # so that the force loop sees it end and writes its close event: only a skin shorter
+        # than what a pair separates by in one step gets here.
+        for a in range(old_start[i], old_start[i + 1]):
+            if old_touch[a] != 0:
+                listed = False
+                for b in range(lo, m):
+                    listed |= new_j[b] == old_j[a]
+                if not listed:
+                    if m >= cap:
+                        return -1
+                    new_j[m] = old_j[a]
+                    m += 1
+        # Rows are short (about 3 pairs in a dense bed): insertion sort beats anything else.
         for a in range(lo + 1, m):
             v = new_j[a]
             b = a - 1

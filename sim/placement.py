@@ -58,7 +58,8 @@ def random_bed(scene, seed: int):
     velocities = rng.normal(0.0, scene.velocity_std, size=(n, 2)) if scene.velocity_std > 0 else np.zeros((n, 2))
     nx = max(1, int(scene.box_width / scene.diameter))
     ny = max(1, int(scene.fill_height / scene.diameter))
-    # A cell narrower than 2 d holds at most 4 disks that do not overlap; 8 slots is ample.
+    # A cell is narrower and lower than 2 d: centres at least d apart fit in it 8 at most (9 need
+    # a square of side 2 d; 8 fit from side 1.93 d), so 8 slots always suffice.
     grid = np.full((nx, ny, 8), -1, np.int64)
     placed = np.zeros((n, 2))
     n_placed, tried = 0, 0

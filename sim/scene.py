@@ -77,8 +77,7 @@ class Scene:
 
     @property
     def inertia(self) -> float:
-        """Moment of inertia of a uniform disk, m d^2 / 8."""
-        return self.mass * self.diameter**2 / 8.0
+        return disk_inertia(self.mass, self.diameter)
 
     def replace(self, **changes) -> "Scene":
         """A copy with these fields changed; a k_s that was the default (2/7) k_n follows a new k_n."""
@@ -88,6 +87,11 @@ class Scene:
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def disk_inertia(mass: float, diameter: float) -> float:
+    """Moment of inertia of a uniform disk, m d^2 / 8."""
+    return mass * diameter**2 / 8.0
 
 
 def _default_k_s(k_n):

@@ -109,8 +109,8 @@ class Simulation:
     def random(cls, scene: Scene, seed: int | None = None, **kwargs) -> "Simulation":
         """The paper's initial bed: random non-overlapping placement, Gaussian velocities."""
         if seed is not None:
-            scene.replace(seed=seed)  # the seed checked as the scene's own is
-        positions, velocities = random_bed(scene, scene.seed if seed is None else seed)
+            scene = scene.replace(seed=seed)  # checked as a scene's own, and what sim.scene says
+        positions, velocities = random_bed(scene, scene.seed)
         return cls(scene, positions, velocities, **kwargs)
 
     # -- reading the state (copies, so that the caller cannot desynchronise the kernel) --
@@ -174,7 +174,7 @@ class Simulation:
     def contacts(self) -> np.ndarray:
         """Current contacts (overlap > 0): i, j (j < 0 a wall), overlap, spring zeta, F_n, F_t."""
         nbr_start, nbr_j, nbr_zeta = self._pair_list()
-        rows = kernel.contact_table(self._pos, self._vel, self._omega, self._wall_zeta, self._wall_touch,
+        rows = kernel.contact_table(self._pos, self._vel, self._omega, self._wall_zeta,
                                     nbr_start, nbr_j, nbr_zeta, self._p,
                                     self._clock[kernel.BOX_Y], self._clock[kernel.BOX_V])
         out = np.zeros(len(rows), CONTACT)
@@ -421,7 +421,7 @@ class Simulation:
         limit = self.scene.max_overlap
         if status == kernel.ERR_OVERLAP:
             partner = WALL_NAMES.get(j, f"disk {j}")
-            return (f"step {step}: disk {i} overlaps {partner} by {value:.6g} d, more than "
+            return (f"step {step}: disk {i} overlaps {partner} by {value / self.scene.diameter:.6g} d, more than "
                     f"scene.max_overlap = {limit} d (an impact too fast for dt = {self.scene.dt:g}, "
                     f"or springs too soft for the load)")
         if status == kernel.ERR_NONFINITE:

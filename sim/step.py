@@ -1,7 +1,9 @@
 """Velocity-Verlet time stepping of disks in a box, with contact events, in one numba kernel.
 
-One call advances many steps without returning to Python. Each step: half kick with the
-forces of the previous step, drift, move the box to y(t + dt), forces at the new positions
+One call advances many steps without returning to Python. Each step: the pair list rebuilt
+at the positions after the coming drift if that drift would take a disk more than skin/2 from
+where the list was built (sim.neighbours), half kick with the forces of the previous step,
+drift, move the box to y(t + dt), forces at the new positions
 (dashpots see the velocity predicted at the step, or, as in LAMMPS, the half-step velocity),
 second half kick, the safety checks, then the support protocol and the settle count.
 Contact open/close events are written, when asked, into a preallocated int64 buffer of
@@ -311,6 +313,40 @@ def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
     return DONE, n_ev
 
 
+@inlined
+def _drift_moved2(pos, vel, force, ref_pos, i, dt, half, inv_m):
+    """Squared distance from ref_pos that disk i reaches in the next drift, computed as the
+    kick and drift of run_steps compute it (the same operations, so the same bits)."""
+    dx = pos[i, 0] + dt * (vel[i, 0] + half * force[i, 0] * inv_m) - ref_pos[i, 0]
+    dy = pos[i, 1] + dt * (vel[i, 1] + half * force[i, 1] * inv_m) - ref_pos[i, 1]
+    return dx * dx + dy * dy
+
+
+@kernel
+def _build_list(ref_pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start, scr_j, scr_zeta,
+                scr_touch, full_start, full_j, pair_i, counters, track):
+    """The pair list at the positions ref_pos, springs carried over; False if it needs more room."""
+    n = ref_pos.shape[0]
+    m = build_pairs(ref_pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
+                    scr_start, scr_j, scr_zeta, scr_touch)
+    if m < 0:
+        return False
+    nbr_start[:] = scr_start
+    nbr_j[:m] = scr_j[:m]
+    nbr_zeta[:m] = scr_zeta[:m]
+    nbr_touch[:m] = scr_touch[:m]
+    if track:
+        full_rows(n, nbr_start, nbr_j, full_start, full_j)
+    # Every variant fills pair_i, so that a Simulation may switch to the flat one (a test or a
+    # benchmark forcing it) without a stale list: a pass over the list per rebuild, nothing per step.
+    for i in range(np.uint64(n)):
+        for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
+            pair_i[k] = i
+    counters[NEED_REBUILD] = 0
+    counters[REBUILDS] += 1
+    return True
+
+
 @dataclass(frozen=True)
 class Features:
     """What a kernel is compiled with; each False leaves that code out of the step, so that a
@@ -360,33 +396,16 @@ def kernel_for(features: Features):
         ke_limit = settle[1] * n
         n_ev = 0
         n_sup = 0
+        moved2 = -1.0  # the coming drift's largest displacement from ref_pos squared; < 0: unknown
         for s in range(n_steps):
-            if counters[NEED_REBUILD] != 0:
-                m = build_pairs(pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch,
-                                scr_start, scr_j, scr_zeta, scr_touch)
-                if m < 0:
-                    return GROW_PAIRS, s, n_ev, n_sup
-                nbr_start[:] = scr_start
-                nbr_j[:m] = scr_j[:m]
-                nbr_zeta[:m] = scr_zeta[:m]
-                nbr_touch[:m] = scr_touch[:m]
-                ref_pos[:, :] = pos
-                if track:
-                    full_rows(n, nbr_start, nbr_j, full_start, full_j)
-                # Every variant fills pair_i, so that a Simulation may switch to the flat one
-                # (a test or a benchmark forcing it) without a stale list: a pass over the list
-                # per rebuild, nothing per step.
-                for i in range(np.uint64(n)):
-                    for k in range(np.uint64(nbr_start[i]), np.uint64(nbr_start[i + 1])):
-                        pair_i[k] = i
-                counters[NEED_REBUILD] = 0
-                counters[REBUILDS] += 1
-            if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
-                           or n_sup + 2 * n > sup_events.shape[0]):
-                return EVENTS_FULL, s, n_ev, n_sup
-            # Each loop is called where it is used: behind a shared dispatching helper, which
-            # LLVM left out of line, the falling bed ran at 0.96x (bench --compare).
             if counters[FORCES_VALID] == 0:
+                if counters[NEED_REBUILD] != 0:  # a list valid where these forces are evaluated
+                    ref_pos[:, :] = pos
+                    if not _build_list(ref_pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start,
+                                       scr_j, scr_zeta, scr_touch, full_start, full_j, pair_i, counters, track):
+                        return GROW_PAIRS, s, n_ev, n_sup
+                # Each loop is called where it is used: behind a shared dispatching helper, which
+                # LLVM left out of line, the falling bed ran at 0.96x (bench --compare).
                 if flat:
                     compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
                                         nbr_start, nbr_j, nbr_zeta, nbr_touch, pair_i, touching, acc, p,
@@ -399,7 +418,27 @@ def kernel_for(features: Features):
                                    vel, clock[BOX_V], False, False, counters[STEP], events, n_ev, error,
                                    n_touch, friction, rotation, track, False)
                 counters[FORCES_VALID] = 1
-            moved2 = 0.0
+                moved2 = -1.0
+            if moved2 < 0.0:
+                moved2 = 0.0
+                for i in range(np.uint64(n)):
+                    moved2 = max(moved2, _drift_moved2(pos, vel, force, ref_pos, i, dt, half, inv_m))
+            # The list is rebuilt at the positions this step's forces will see, computed as the
+            # drift below computes them, whenever some disk would otherwise end up more than
+            # skin/2 from where the list was built: then no pair that touches is ever missing,
+            # whatever the skin (built before the drift, a contact could open a step late when one
+            # step moves a disk by a good part of the skin).
+            if counters[NEED_REBUILD] != 0 or moved2 > trigger2:
+                counters[NEED_REBUILD] = 1  # until the build succeeds: a GROW_PAIRS return retries it
+                for i in range(np.uint64(n)):
+                    ref_pos[i, 0] = pos[i, 0] + dt * (vel[i, 0] + half * force[i, 0] * inv_m)
+                    ref_pos[i, 1] = pos[i, 1] + dt * (vel[i, 1] + half * force[i, 1] * inv_m)
+                if not _build_list(ref_pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start,
+                                   scr_j, scr_zeta, scr_touch, full_start, full_j, pair_i, counters, track):
+                    return GROW_PAIRS, s, n_ev, n_sup
+            if record and (n_ev + nbr_start[n] + WALLS * n > events.shape[0]
+                           or n_sup + 2 * n > sup_events.shape[0]):
+                return EVENTS_FULL, s, n_ev, n_sup
             for i in range(np.uint64(n)):
                 vel[i, 0] += half * force[i, 0] * inv_m
                 vel[i, 1] += half * force[i, 1] * inv_m
@@ -413,9 +452,6 @@ def kernel_for(features: Features):
                 if rotation:
                     omega[i] += half * torque[i] * inv_i
                     angle[i] += dt * omega[i]
-                dx = pos[i, 0] - ref_pos[i, 0]
-                dy = pos[i, 1] - ref_pos[i, 1]
-                moved2 = max(moved2, dx * dx + dy * dy)
             step = counters[STEP] + 1
             clock[TIME] += dt
             clock[BOX_Y], clock[BOX_V] = box_height(motion, clock[TIME])
@@ -442,11 +478,13 @@ def kernel_for(features: Features):
             if status != DONE:
                 return status, s + 1, n_ev, n_sup
             kinetic = 0.0
+            moved2 = 0.0
             for i in range(np.uint64(n)):
                 vel[i, 0] += half * force[i, 0] * inv_m
                 vel[i, 1] += half * force[i, 1] * inv_m
                 if rotation:
                     omega[i] += half * torque[i] * inv_i
+                moved2 = max(moved2, _drift_moved2(pos, vel, force, ref_pos, i, dt, half, inv_m))
                 # A disk cannot leave the box unnoticed: crossing a wall or the base first means
                 # an overlap beyond max_overlap, which compute_forces reports.
                 # One test of the sum instead of five: it is not finite when one of them is not
@@ -456,8 +494,6 @@ def kernel_for(features: Features):
                     return ERR_NONFINITE, s + 1, n_ev, n_sup
                 if track:
                     kinetic += mass * (vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + inertia * omega[i] * omega[i]
-            if moved2 > trigger2:
-                counters[NEED_REBUILD] = 1
             if track:
                 n_sup, changed, stuck = update_supports(pos, vel, n_left, n_right, full_start, full_j,
                                                         clock[BOX_Y], clock[BOX_V], radius, width,
@@ -475,7 +511,7 @@ def kernel_for(features: Features):
 
 
 @kernel
-def contact_table(pos, vel, omega, wall_zeta, wall_touch, nbr_start, nbr_j, nbr_zeta, p, box_y, box_v):
+def contact_table(pos, vel, omega, wall_zeta, nbr_start, nbr_j, nbr_zeta, p, box_y, box_v):
     """Every current contact as rows (i, j, overlap, zeta, F_n, F_t); j < 0 names a wall.
 
     Forces are those of the state as it is (full-step velocities), springs as last stored.

@@ -40,7 +40,7 @@ MAX_PASSES = 8  # the protocol reaches its fixed point in at most 4 passes (0 ->
 
 
 @helper
-def _touching(pos, i, j, side, box_y, radius, width):
+def _touching(pos, i, j, side, radius, width):
     """Overlap > 0 between disk i and partner j (a disk, or WALL on `side`: -1 left, +1 right)."""
     if j >= 0:
         dx = pos[i, 0] - pos[j, 0]
@@ -111,22 +111,22 @@ def _second_qualifies(pos, i, j, first, side, cfx, cfy, d2):
 
 
 @helper
-def _wall_second(pos, i, first, side, box_y, radius, width):
+def _wall_second(pos, i, first, side, radius, width):
     """Whether the side wall on `side` holds i up with `first` on the other side."""
-    if not _touching(pos, i, WALL, side, box_y, radius, width):
+    if not _touching(pos, i, WALL, side, radius, width):
         return False
     return _above_chord(pos, i, WALL, first, width) if side < 0 else _above_chord(pos, i, first, WALL, width)
 
 
 @helper
-def _find_second(pos, i, first, side, full_start, full_j, box_y, radius, width):
+def _find_second(pos, i, first, side, full_start, full_j, radius, width):
     """(c1): the contact on `side` of i that, with `first` on the other side, holds i up.
 
     Lowest contact point wins; UNDEFINED if there is none.
     """
     best = UNDEFINED
     best_y = math.inf
-    if _wall_second(pos, i, first, side, box_y, radius, width):
+    if _wall_second(pos, i, first, side, radius, width):
         best = WALL
         best_y = pos[i, 1]
     d = 2.0 * radius
@@ -151,8 +151,8 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
         return UNDEFINED, UNDEFINED
 
     if left >= 0 and right >= 0:  # (b) two supporting disks
-        cl = _touching(pos, i, left, 0, box_y, radius, width)
-        cr = _touching(pos, i, right, 0, box_y, radius, width)
+        cl = _touching(pos, i, left, 0, radius, width)
+        cr = _touching(pos, i, right, 0, radius, width)
         if cl and cr:
             if _side(pos, i, right) != 1:  # (b4)
                 return _lower(pos, left, right), UNDEFINED
@@ -174,8 +174,8 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
     if (right == WALL and left >= 0) or (left == WALL and right >= 0):  # (d) a wall and a disk
         side = 1 if right == WALL else -1  # the wall's side
         disk = left if right == WALL else right
-        cw = _touching(pos, i, WALL, side, box_y, radius, width)
-        cd = _touching(pos, i, disk, 0, box_y, radius, width)
+        cw = _touching(pos, i, WALL, side, radius, width)
+        cd = _touching(pos, i, disk, 0, radius, width)
         if cw and cd:
             if _side(pos, i, disk) != -side:  # (d4) the disk moved to the wall's side
                 return (UNDEFINED, disk) if side == 1 else (disk, UNDEFINED)
@@ -193,7 +193,7 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
     if left >= 0 or right >= 0:  # (c) one supporting disk; (c0) see the module docstring
         first = left if left >= 0 else right
         side = -1 if left >= 0 else 1  # where the first support should be
-        if not _touching(pos, i, first, 0, box_y, radius, width):  # (c3)
+        if not _touching(pos, i, first, 0, radius, width):  # (c3)
             return UNDEFINED, UNDEFINED
         if _on_base(pos, i, box_y, radius):  # (c0)
             return WALL, WALL
@@ -202,7 +202,7 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
             if s == 0:
                 return UNDEFINED, UNDEFINED
             return (UNDEFINED, first) if side == -1 else (first, UNDEFINED)
-        second = _find_second(pos, i, first, -side, full_start, full_j, box_y, radius, width)  # (c1)
+        second = _find_second(pos, i, first, -side, full_start, full_j, radius, width)  # (c1)
         return (first, second) if side == -1 else (second, first)
 
     if left == WALL or right == WALL:  # a wall left alone: never a first support
@@ -217,7 +217,7 @@ def protocol_pass(pos, vel, i, left, right, full_start, full_j, box_y, box_v, ra
     best_y = math.inf
     for k in range(full_start[i], full_start[i + 1]):  # (e2) the lowest contact below i
         j = full_j[k]
-        if pos[j, 1] >= pos[i, 1] or _side(pos, i, j) == 0 or not _touching(pos, i, j, 0, box_y, radius, width):
+        if pos[j, 1] >= pos[i, 1] or _side(pos, i, j) == 0 or not _touching(pos, i, j, 0, radius, width):
             continue
         y = 0.5 * (pos[i, 1] + pos[j, 1])
         if y < best_y or (y == best_y and j < best):
@@ -264,7 +264,7 @@ def _one_support_kept(pos, i, left, right, full_start, full_j, box_y, radius, wi
     touching = (xi - xf) * (xi - xf) + (yi - yf) * (yi - yf) < d2
     if not (touching & on_side) or radius - (yi - box_y) > 0.0:
         return False
-    if _wall_second(pos, i, first, -side, box_y, radius, width):
+    if _wall_second(pos, i, first, -side, radius, width):
         return False
     cfx = 0.5 * (xi + xf)
     cfy = 0.5 * (yi + yf)

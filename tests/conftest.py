@@ -74,3 +74,15 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def mutual_pair_count_any_side(n_left, n_right) -> int:
+    """Mutually stable pairs by the bare definition (j supports i and i supports j, any sides):
+    an oracle for tracker.arches.mutual_pairs, which takes i's right support only."""
+    n_left, n_right = np.asarray(n_left), np.asarray(n_right)
+    pairs = set()
+    for i in range(len(n_left)):
+        for j in (n_left[i], n_right[i]):
+            if j >= 0 and i in (n_left[j], n_right[j]):
+                pairs.add((min(i, j), max(i, j)))
+    return len(pairs)

@@ -107,7 +107,7 @@ def test_a_corrupted_log_is_damaged_not_cut_short(rec, tmp_path):
     assert result.truncated and 1 <= len(result.taps) < 3 and result.ok
 
 
-def test_a_damaged_length_inside_a_chunk_is_damage_not_out_of_memory(rec, tmp_path):
+def test_a_damaged_length_inside_a_chunk_is_damage_not_out_of_memory(rec):
     # A chunk's records length (after opcode, length, two times, uncompressed size and CRC, and
     # the compression name) made 2^40 times larger: mcap allocates what it says, which raised
     # MemoryError and read as "out of memory" on the command line.
@@ -186,7 +186,7 @@ def test_resume_refuses_a_file_that_is_not_this_beds_log(recorded, rec, intruder
     assert log.read_bytes() == mine
 
 
-def test_resume_still_continues_a_cut_log_and_restarts_an_empty_one(recorded, rec):
+def test_resume_still_continues_a_cut_log_and_restarts_an_empty_one(rec):
     log = rec / "bed-000.mcap"
     whole = log.read_bytes()
     _edit_manifest(rec, _unfinished)

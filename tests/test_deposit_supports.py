@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import brute_force_contacts
+from conftest import brute_force_contacts, mutual_pair_count_any_side
 from pipeline.replay import replay_log
 from tracker import arches as A
 from tracker.contacts import key_pairs
@@ -88,7 +88,7 @@ def test_eq1_and_support_number_differ_by_the_undefined_slots(settled):
         s = tap.state
         arches = A.arches(s.n_left, s.n_right)
         m = len(A.mutual_pairs(s.n_left, s.n_right))
-        assert m == A.mutual_pair_count_any_side(s.n_left, s.n_right)  # links always join left-right
+        assert m == mutual_pair_count_any_side(s.n_left, s.n_right)  # links always join left-right
         zs, z1 = z_support(s.n_left, s.n_right, m), z_support_eq1(A.size_distribution(n, arches))
         assert z1 - zs == pytest.approx(2 * undefined_slots(s.n_left, s.n_right) / n, abs=1e-12)
         assert 2.5 < zs < 4.0 and len(arches) > 10

@@ -76,6 +76,37 @@ def test_annealing_branches_and_digests(tmp_path):
     runs = recording_tables(tmp_path, static=False)["runs"].to_pandas().set_index("bed")
     assert list(runs["start_log"]) == ["", "bed-000.mcap"] and list(runs["start_tap"]) == [-1, 3]
     assert list(runs["omega"]) == [2.0, 2.0] and list(runs["dashpot_velocity"]) == ["predicted"] * 2
+    # Every /run and /taps message follows the JSON schema its channel names, and the schema
+    # declares every field written (an outside reader learns the fields from it).
+    from pipeline import log_schema as S
+    from pipeline.log_reader import LogReader
+
+    seen = set()
+    for log in ("bed-000.mcap", "bed-001.mcap"):
+        for topic, _, value in LogReader(tmp_path / log).messages():
+            if topic in S.JSON_SCHEMAS:
+                _conforms(value, S.JSON_SCHEMAS[topic][1], f"{log} {topic}")
+                seen.add(topic)
+    assert seen == set(S.JSON_SCHEMAS)
+
+
+_JSON_TYPES = {"object": dict, "integer": int, "number": (int, float), "string": str}
+
+
+def _conforms(value, schema: dict, where: str) -> None:
+    """The part of JSON Schema that arches' schemas use (type, const, enum, required,
+    properties), with every key of an object declared."""
+    if "type" in schema:
+        assert isinstance(value, _JSON_TYPES[schema["type"]]) and not isinstance(value, bool), (where, value)
+    if "const" in schema:
+        assert value == schema["const"], (where, value)
+    if "enum" in schema:
+        assert value in schema["enum"], (where, value)
+    if "properties" in schema:
+        assert set(schema.get("required", ())) <= set(value), (where, sorted(value))
+        assert set(value) <= set(schema["properties"]), (where, sorted(set(value) - set(schema["properties"])))
+        for key, item in value.items():
+            _conforms(item, schema["properties"][key], f"{where}.{key}")
 
 
 def test_presets_load_and_schedules_match_the_paper():
@@ -186,6 +217,21 @@ def test_an_unreachable_dask_scheduler_changes_nothing(tmp_path):
         assert "cannot reach the Dask scheduler at tcp://127.0.0.1:1" in out.stderr, out.stderr
     assert {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()} == before
     assert not (tmp_path / "new").exists()
+
+
+def test_taps_flag_keeps_how_the_config_runs_each_tap(tmp_path):
+    # --taps replaces which taps the protocol makes, not its beds or settle criterion (once,
+    # only frames_every was kept: the config's beds and settle_steps were silently dropped).
+    config = tmp_path / "c.toml"
+    config.write_text("[scene]\nn_particles = 16\nbox_width = 5.0\nfill_height = 20.0\n[protocol]\n"
+                      "kind = \"annealing\"\nbeds = 2\nsettle_steps = 3000\nomega = 3.0\nconstant_gammas = []\n")
+    out = _cli("record", "--config", str(config), "--taps", "1", "--gamma", "0.5", "--out", str(tmp_path / "r"), "--quiet")
+    assert out.returncode == 0, out.stderr
+    manifest = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    protocol = manifest["protocol"]
+    assert (protocol["kind"], protocol["constant_gammas"], protocol["constant_taps"]) == ("taps", [0.5], 1)
+    assert (protocol["beds"], protocol["settle_steps"], protocol["omega"]) == (2, 3000, 3.0)
+    assert len(manifest["beds"]) == 2
 
 
 def test_seeds_of_every_bed_must_fit_int64():

@@ -4,14 +4,14 @@ import math
 import numpy as np
 import pytest
 
-from tracker.span_model import MAX_TURN, mean_span_two, sample_spans, span_density
+from tracker.span_model import MAX_TURN, sample_spans, span_density
 
 
 def test_two_disk_arch_matches_the_exact_law():
     rng = np.random.default_rng(1)
     x = sample_spans(2, 400_000, rng)
     # Mean 2/pi; the standard error of 4e5 draws of cos(theta) (variance 1/2 - 4/pi^2) is 5e-4.
-    assert x.mean() == pytest.approx(2 / math.pi, abs=3e-3) and mean_span_two() == 2 / math.pi
+    assert x.mean() == pytest.approx(2 / math.pi, abs=3e-3)
     # Distribution: P(X <= a) = 1 - (2/pi) arccos(a) for the density 2 / (pi sqrt(1 - x^2)).
     for a in (0.2, 0.5, 0.9):
         assert np.mean(x <= a) == pytest.approx(1 - 2 / math.pi * math.acos(a), abs=4e-3)

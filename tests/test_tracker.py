@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from conftest import mutual_pair_count_any_side
 from tracker import arches as A
 from tracker.contacts import contact_set, key_pairs, per_disk_counts
 from tracker.events import CLOSE, OPEN, UNDEFINED as U, WALL as W, EventBatch, contact_batch, support_batch
@@ -82,7 +83,7 @@ def test_arches_are_chains_of_mutually_stable_disks():
     arches = A.arches(n_left, n_right)
     assert [a.tolist() for a in arches] == [[0, 1, 2], [3, 4]]
     assert A.mutual_pairs(n_left, n_right).tolist() == [[0, 1], [1, 2], [3, 4]]
-    assert A.mutual_pair_count_any_side(n_left, n_right) == 3
+    assert mutual_pair_count_any_side(n_left, n_right) == 3
     n_of_s = A.size_distribution(6, arches)
     assert n_of_s[1] == 1 and n_of_s[2] == 1 and n_of_s[3] == 1
     assert A.arch_labels(6, arches).tolist() == [0, 0, 0, 1, 1, -1]

@@ -114,12 +114,19 @@ def test_cli_reports_a_blow_up_in_one_line(tmp_path):
     assert "overlaps" in out.stderr and "more than scene.max_overlap" in out.stderr
 
 
-def test_fast_impact_stops_with_step_disk_and_cause(free_scene):
-    s = sim.Simulation(free_scene, [[9.0, 5.0], [11.0, 5.0]], [[600.0, 0.0], [-600.0, 0.0]])
+@pytest.mark.parametrize("diameter", [1.0, 2.0])
+def test_fast_impact_stops_with_step_disk_and_cause(free_scene, diameter):
+    s = sim.Simulation(free_scene.replace(diameter=diameter), [[9.0, 5.0], [11.0, 5.0]],
+                       [[600.0, 0.0], [-600.0, 0.0]])
     with pytest.raises(sim.SimulationError) as info:
         s.run(1000)
     message = str(info.value)
     assert message.startswith("step ") and "disk 0 overlaps disk 1 by" in message
+    # The overlap is given in d, as the limit is: the state is that of the failing step.
+    reported = float(message.split(" by ")[1].split(" d")[0])
+    x = s.positions[:, 0]
+    assert reported == pytest.approx((diameter - (x[1] - x[0])) / diameter, rel=1e-5)
+    assert reported > free_scene.max_overlap
 
 
 # The kernel tests the sum of a disk's position, velocity and spin: a nan and an infinity must

@@ -10,6 +10,8 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 
+import sim
+
 rr = pytest.importorskip("rerun")
 DATA = Path(__file__).parent / "data" / "small-64"
 
@@ -123,3 +125,18 @@ def test_frames_every_k_steps_play_as_an_animation(tmp_path):
     base = [strip[0][1][1] for strip in table["LineStrips2D:strips"].to_pylist()]
     assert np.all(np.diff(np.sort(times)) > 0)
     assert max(base) > 0.1  # the base is drawn where it was: up during the tap
+
+
+def test_a_bed_keeps_its_number_in_the_recording(tmp_path):
+    # The entity is named by the bed's number, as the tables name it, not by its place in the
+    # list of logs given: bed 3 viewed alone is /bed-003.
+    from pipeline.protocols import Protocol
+    from pipeline.record import BedTask, run_bed, simple_schedule
+    from pipeline.rerun_view import write_rrd
+
+    scene = sim.Scene(n_particles=20, box_width=5.0, fill_height=10.0, seed=4)
+    task = BedTask(str(tmp_path), 3, "deposit", scene, Protocol(kind="deposit", constant_gammas=()), simple_schedule(()))
+    assert run_bed(task).status == "complete"
+    write_rrd(task.log_path, tmp_path / "one.rrd")
+    schema = str(rr.chunk.RrdReader(str(tmp_path / "one.rrd")).store().schema())
+    assert "/bed-003/disks" in schema and "/bed-000" not in schema

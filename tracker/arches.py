@@ -22,17 +22,6 @@ def mutual_pairs(n_left, n_right) -> np.ndarray:
     return out[np.argsort(out[:, 0], kind="stable")]
 
 
-def mutual_pair_count_any_side(n_left, n_right) -> int:
-    """Mutually stable pairs by the bare definition (j supports i and i supports j, any sides)."""
-    n_left, n_right = np.asarray(n_left), np.asarray(n_right)
-    pairs = set()
-    for i in range(len(n_left)):
-        for j in (n_left[i], n_right[i]):
-            if j >= 0 and i in (n_left[j], n_right[j]):
-                pairs.add((min(i, j), max(i, j)))
-    return len(pairs)
-
-
 def arches(n_left, n_right) -> list[np.ndarray]:
     """Every arch of two or more disks, as its members from left to right, ordered by left end."""
     n = len(n_left)

@@ -41,7 +41,13 @@ def coordination(n_particles: int, i: np.ndarray, j: np.ndarray) -> float:
     return float((len(i) + np.count_nonzero(np.asarray(j) >= 0)) / n_particles)
 
 
+def supported_disks(n_left, n_right) -> int:
+    """Disks with both supports defined (a disk, a wall or the base): settled ones, Sec. III."""
+    return int(np.count_nonzero((np.asarray(n_left) != UNDEFINED) & (np.asarray(n_right) != UNDEFINED)))
+
+
 def undefined_slots(n_left, n_right) -> int:
+    """Support slots n_left, n_right still UNDEFINED, over all disks."""
     return int(np.count_nonzero(np.asarray(n_left) == UNDEFINED) + np.count_nonzero(np.asarray(n_right) == UNDEFINED))
 
 

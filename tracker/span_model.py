@@ -37,8 +37,3 @@ def span_density(s: int, bins: np.ndarray, samples: int = 200_000, seed: int = 0
     spans = sample_spans(s, samples, np.random.default_rng(seed), diameter)
     density, _ = np.histogram(spans, bins=bins, density=True)
     return density
-
-
-def mean_span_two(diameter: float = 1.0) -> float:
-    """The exact mean span of a two-disk arch, 2 d / pi."""
-    return 2.0 * diameter / math.pi

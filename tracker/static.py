@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracker.events import BASE, LEFT_WALL, RIGHT_WALL, WALL
+from tracker.arches import mutual_pairs
+from tracker.contacts import key_pairs
+from tracker.events import BASE, LEFT_WALL, RIGHT_WALL, UNDEFINED, WALL
 from tracker.inputs import checked_positions
 
 
@@ -55,8 +57,6 @@ CRITERIA = ("random", "lowest")
 
 def partners_of(n: int, contact_keys) -> list[list[int]]:
     """Each disk's contacts in contact codes (walls negative), from sorted contact keys."""
-    from tracker.contacts import key_pairs
-
     i, j = key_pairs(n, contact_keys)
     partners: list[list[int]] = [[] for _ in range(n)]
     for a, b in zip(i.tolist(), j.tolist()):
@@ -84,8 +84,8 @@ def static_supports(positions, contact_keys, box_width: float, criterion: str, s
     positions = checked_positions(positions)
     n = len(positions)
     partners = partners_of(n, contact_keys)
-    n_left = np.full(n, -2, np.int64)
-    n_right = np.full(n, -2, np.int64)
+    n_left = np.full(n, UNDEFINED, np.int64)
+    n_right = np.full(n, UNDEFINED, np.int64)
     rng = np.random.default_rng(seed)
     for i in range(n):
         pairs = stabilizing_pairs(positions, i, sorted(partners[i]), box_width)
@@ -107,12 +107,10 @@ def agreement(static_left, static_right, true_left, true_right) -> dict[str, flo
     tracker.arches. Precision: the share of static ones that are true; recall: the share of
     true ones found. NaN where a set is empty.
     """
-    from tracker.arches import mutual_pairs
-
     def links(left, right):
         out = set()
         for side, arr in ((0, left), (1, right)):
-            for i in np.nonzero(np.asarray(arr) != -2)[0].tolist():
+            for i in np.nonzero(np.asarray(arr) != UNDEFINED)[0].tolist():
                 out.add((i, side, int(arr[i])))
         return out
 
