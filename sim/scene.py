@@ -58,7 +58,7 @@ class Scene:
     dt: float = 1.0e-4
     fill_height: float = 100.0  # initial centres lie between the base and this height
     velocity_std: float = 1.0  # Gaussian initial velocities, per component, in sqrt(g d)
-    skin: float = 0.2  # Verlet-list skin in d (the fastest in `arches bench`)
+    skin: float = 0.2  # Verlet-list skin in d: 0.1 to 0.5 run within 2% of it (`arches bench --only sim`)
     max_overlap: float = 0.1  # stop when an overlap exceeds this fraction of d
     seed: int = 1
 
