@@ -43,16 +43,21 @@ def _seed(text: str) -> int:
 
 def _scene(args):
     """The scene of --config: a scene file, or an experiment file (whose [scene] is taken)."""
-    from pipeline.protocols import load_experiment
-    from sim import Scene, load_scene
+    from pathlib import Path
+
+    from pipeline.protocols import experiment_from_dict
+    from sim import Scene
     from sim.config import read_toml
+    from sim.scene import scene_of_file
 
     if not args.config:
         scene = Scene()
-    elif {"protocol", "name"} & set(read_toml(args.config)):
-        scene = load_experiment(args.config).scene
     else:
-        scene = load_scene(args.config)
+        data = read_toml(args.config)  # read once: the file is the same for both questions
+        if {"protocol", "name"} & set(data):
+            scene = experiment_from_dict(data, args.config, Path(args.config).stem).scene
+        else:
+            scene = scene_of_file(data, args.config)
     return scene.replace(seed=args.seed) if args.seed is not None else scene
 
 
@@ -115,8 +120,8 @@ def cmd_record(args) -> int:
         if not args.out:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
-        experiment = experiment_of_manifest(out)  # checks the manifest and every complete bed's log
-        manifest = recording.manifest_of(out)
+        manifest = recording.read_manifest(out)  # checks the manifest and every complete bed's log
+        experiment = experiment_of_manifest(out, manifest)
         # Status "running" with every bed complete: killed before its last manifest write, which
         # run_experiment makes (and removes the progress files) when it finds nothing to run.
         if manifest.get("status") == "complete" and all(bed["status"] == "complete" for bed in manifest["beds"]):

@@ -41,8 +41,10 @@ def manifest_entry(task: BedTask) -> dict:
     return entry
 
 
-def experiment_of_manifest(folder: Path) -> Experiment:
-    manifest = recording.read_manifest(folder)
+def experiment_of_manifest(folder: Path, manifest: dict | None = None) -> Experiment:
+    """The experiment a recording's manifest describes (manifest: recording.read_manifest's, if
+    the caller has read it already)."""
+    manifest = recording.read_manifest(folder) if manifest is None else manifest
     data = {k: manifest[k] for k in ("name", "scene", "protocol") if k in manifest}
     if "scene" not in data or "protocol" not in data:
         raise recording.RecordingError(f"{folder / recording.MANIFEST} does not describe an experiment")

@@ -220,13 +220,17 @@ def scene_from_dict(data: dict, where: str = "scene") -> Scene:
 
 def load_scene(path: str | Path) -> Scene:
     """Read a scene from a TOML file with a [scene] table (or the keys at top level)."""
-    data = read_toml(path)
+    return scene_of_file(read_toml(path), str(path))
+
+
+def scene_of_file(data: dict, where: str) -> Scene:
+    """The scene of a scene file's parsed TOML: its [scene] table, or the keys at top level."""
     if "scene" in data:
         extra = sorted(set(data) - {"scene"})
         if extra:
-            raise ConfigError(f"unknown table or key {extra[0]!r} in {path} (known: scene)")
-        return scene_from_dict(data["scene"], f"[scene] of {path}")
-    return scene_from_dict(data, str(path))
+            raise ConfigError(f"unknown table or key {extra[0]!r} in {where} (known: scene)")
+        return scene_from_dict(data["scene"], f"[scene] of {where}")
+    return scene_from_dict(data, where)
 
 
 REFERENCE = Scene()
