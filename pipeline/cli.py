@@ -13,14 +13,28 @@ import shlex
 import sys
 
 
-# What the file system says when it refuses a path the user chose (a missing file is checked,
-# with its own message, before anything runs).
+# What the file system says when it refuses a path the user chose (a missing input file is
+# checked, with its own message, before anything runs; ENOENT also comes from an output folder
+# that cannot be made, as under /proc).
 REFUSALS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.ENOTDIR,
-            errno.EISDIR, errno.EEXIST, errno.ENAMETOOLONG}
+            errno.EISDIR, errno.EEXIST, errno.ENAMETOOLONG, errno.ENOENT}
 
 
 class UsageError(Exception):
     """A command line that cannot be run as given."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (`kill PID`), handled as Ctrl-C is: every completed tap kept, the resume printed."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _stopped(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """How a stop by the user is named, and its exit status (128 + the signal, as a shell has it)."""
+    return ("terminated", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,6 +42,17 @@ class _Parser(argparse.ArgumentParser):
         if message.endswith("expected one argument"):  # what argparse says of --taps -1:2, too
             message += " (a value that starts with '-' is written --flag=VALUE)"
         raise UsageError(f"{message} (see {self.prog} --help)")
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n:,} {noun}{'' if n == 1 else 's'}"
+
+
+def _path(text: str) -> str:
+    """argparse type of every --out: a path, not an empty string (which would mean the default)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty (leave the flag out for the default)")
+    return text
 
 
 def _seed(text: str) -> int:
@@ -68,7 +93,14 @@ def cmd_demo(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    return run_demo(Path(args.out), workers=args.workers, quiet=args.quiet)
+    try:
+        return run_demo(Path(args.out), workers=args.workers, quiet=args.quiet)
+    except KeyboardInterrupt as exc:
+        how, status = _stopped(exc)
+        out = shlex.quote(args.out)
+        print(f"arches: {how}; run the demo again to start over, or continue its recording with "
+              f"arches record --resume --out {out} and then arches replay, report and view {out}", file=sys.stderr)
+        return status
 
 
 def cmd_deposit(args) -> int:
@@ -156,24 +188,31 @@ def cmd_record(args) -> int:
         out = Path(args.out) if args.out else Path("recordings") / experiment.name
     # Last of the checks, since it may wait for dask's connection timeout; before the folder is
     # made or replaced, so that an unreachable scheduler changes nothing.
+    if args.executor == "dask" and args.scheduler and not args.quiet:
+        print(f"arches record: connecting to the Dask scheduler at {args.scheduler} "
+              "(dask gives up after its connect timeout, 30 s by default)", flush=True)
     check_executor(args.executor, args.scheduler, reach=True)
     if not args.resume:
         recording.prepare(out, args.force)
     say = (lambda *a, **k: None) if args.quiet else print
     p = experiment.protocol
+    # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.
+    runs = p.beds * len(p.constant_gammas) if p.kind == "annealing" else 0
+    runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
     say(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
-        f"from seed {experiment.scene.seed}, {workers} worker(s) ({args.executor}) -> {out}"
+        f"from seed {experiment.scene.seed}{runs_text}, {workers} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)
     try:
         outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor,
                                   scheduler=args.scheduler, resume=args.resume,
                                   report=lambda line: say(line, flush=True))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         caveat = ("; beds already running on the Dask cluster go on until their tap limit: wait for "
                   "them or restart its workers first") if args.executor == "dask" else ""
-        print(f"arches: interrupted; every completed tap is kept: continue with "
+        how, status = _stopped(exc)
+        print(f"arches: {how}; every completed tap is kept: continue with "
               f"arches record --resume --out {shlex.quote(str(out))}{caveat}", file=sys.stderr)
-        return 130
+        return status
     failed = [o for o in outcomes if o.status != "complete"]
     for o in failed:
         print(f"arches: bed {o.bed}: {o.status}", file=sys.stderr)
@@ -195,7 +234,11 @@ def cmd_replay(args) -> int:
         if tables.is_dir() and any(tables.iterdir()) and not args.force:
             raise UsageError(f"{tables} exists; use --force to replace the tables, or --no-tables to only check")
     failures = 0
-    for log in recording.logs(Path(args.path)):
+    logs = recording.logs(Path(args.path))
+    left = recording.unfinished(Path(args.path))
+    if left:
+        print(f"arches: warning: {left}; this replay reads what its logs hold so far", file=sys.stderr)
+    for log in logs:
         print(f"arches replay: {log}")
         t0 = time.perf_counter()
 
@@ -211,9 +254,16 @@ def cmd_replay(args) -> int:
         bad = sum(not t.digest_ok for t in result.taps)
         failures += bad
         note = "; the log is cut short after its last complete tap" if result.truncated else ""
-        print(f"  {len(result.taps)} taps, {result.events:,} events in {wall:.2f} s: "
-              + ("every digest matches" if not bad else f"{bad} digests differ") + note)
+        planned = result.run.get("schedule")
+        if isinstance(planned, int) and len(result.taps) < planned:
+            note += f"; the bed stopped after {len(result.taps)} of its {planned} saved configurations"
+        print(f"  {_count(len(result.taps), 'saved configuration')}, {result.events:,} events in {wall:.2f} s: "
+              + ("every digest matches" if not bad else f"{_count(bad, 'digest')} differ{'s' if bad == 1 else ''}")
+              + note)
     if failures:
+        if not args.no_tables:
+            print("arches: no tables written: the events do not rebuild every saved configuration "
+                  "(a damaged log, or one written by a different program)", file=sys.stderr)
         return 1
     if not args.no_tables:
         from pipeline.tables import recording_tables, write_tables
@@ -253,9 +303,16 @@ def cmd_report(args) -> int:
 
     from pipeline.report import make_report
 
+    from pipeline import recording
+
     folder = Path(args.path)
     if not folder.is_dir():
         raise UsageError(f"{folder} is not a recording folder")
+    if not (folder / recording.MANIFEST).exists():
+        raise UsageError(f"{folder} is not a recording (no {recording.MANIFEST}): report reads a recording's tables")
+    left = recording.unfinished(folder)
+    if left:
+        print(f"arches: warning: {left}; this report shows what it holds so far", file=sys.stderr)
     paths = make_report(folder, force=args.force)
     print(f"arches report: {len(paths) - 1} figures in {folder / 'figures'}, summary in {paths[-1]}")
     return 0
@@ -279,11 +336,13 @@ def cmd_view(args) -> int:
     out = Path(args.out) if args.out else default
     if out.is_dir():
         raise UsageError(f"{out} is a folder; --out names the .rrd file")
+    if out.suffix != ".rrd":  # the viewer tells a recording by its suffix
+        raise UsageError(f"--out {out}: a Rerun recording's name ends in .rrd")
     if out.exists() and not args.force:
         raise UsageError(f"{out} exists; use --force to replace it")
     t0 = time.perf_counter()
     info = write_rrd(source, out, taps=args.taps, supports=args.supports)
-    print(f"arches view: {info['beds']} bed(s), {info['frames']} frames -> {out} "
+    print(f"arches view: {info['beds']} log(s), {info['frames']} frames -> {out} "
           f"({out.stat().st_size / 1024:,.0f} KiB, {time.perf_counter() - t0:.1f} s)")
     local = Path(sys.executable).parent / "rerun"  # the viewer ships in the rerun-sdk wheel
     viewer = str(local) if local.exists() else shutil.which("rerun")
@@ -319,10 +378,13 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pipeline.log_schema import program_version
+
     parser = _Parser(prog="arches", description="Tapped 2D beds of soft frictional disks and their arches.")
+    parser.add_argument("--version", action="version", version=f"arches {program_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     demo = sub.add_parser("demo", help="record the quick preset, replay it and say where everything went")
-    demo.add_argument("--out", default="recordings/demo", help="folder (default recordings/demo; replaced "
+    demo.add_argument("--out", type=_path, default="recordings/demo", help="folder (default recordings/demo; replaced "
                       "only if an earlier demo wrote it)")
     demo.add_argument("--workers", type=int, help="processes (default: all cores)")
     demo.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -336,7 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     record = sub.add_parser("record", help="run an experiment (deposit, taps, annealing), logging every event")
     record.add_argument("--preset", help="quick, figures, paper or fast (see README)")
     record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
-    record.add_argument("--out", help="recording folder (default: recordings/NAME)")
+    record.add_argument("--out", type=_path, help="recording folder (default: recordings/NAME)")
     record.add_argument("--seed", type=_seed, help="seed of the first bed (overrides the scene's)")
     record.add_argument("--taps", type=int, help="instead of the protocol's taps: the deposit, then this many "
                         "taps (its other settings, such as beds and the settle criterion, are kept)")
@@ -361,7 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     view = sub.add_parser("view", help="a Rerun recording (.rrd) of a recording or log")
     view.add_argument("path", help="recording folder or .mcap log")
     view.add_argument("--taps", help="A:B, the saved configurations from tap A up to (not including) B")
-    view.add_argument("--out", help="the .rrd file (default: RECORDING/NAME.rrd or LOG.rrd)")
+    view.add_argument("--out", type=_path, help="the .rrd file (default: RECORDING/NAME.rrd or LOG.rrd)")
     view.add_argument("--supports", action="store_true", help="also draw each disk's support links as arrows")
     view.add_argument("--spawn", action="store_true", help="open the viewer when one is installed")
     view.add_argument("--force", action="store_true", help="replace an existing .rrd")
@@ -377,9 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="contact when centres are closer than d (1 + tolerance) (default 0.05)")
     static.add_argument("--diameter", type=float, default=1.0, help="disk diameter when there is no column (1)")
     static.add_argument("--criterion", choices=["random", "lowest"], default="random",
-                        help="supports written to the particles table (the arches table has both)")
-    static.add_argument("--seed", type=_seed, default=0, help="seed of the random criterion")
-    static.add_argument("--out", help="folder for tables/ (default: POSITIONS-static next to the file)")
+                        help="supports written to the particles table (default random; the arches table has both)")
+    static.add_argument("--seed", type=_seed, default=0, help="seed of the random criterion (default 0)")
+    static.add_argument("--out", type=_path, help="folder for tables/ (default: POSITIONS-static next to the file)")
     static.add_argument("--force", action="store_true", help="replace existing tables")
     static.set_defaults(func=cmd_static)
     bench = sub.add_parser("bench", help="run the benchmarks and print the figures")
@@ -398,11 +460,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    before = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return _run(argv)
-    except KeyboardInterrupt:
-        print("arches: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        how, status = _stopped(exc)
+        print(f"arches: {how}", file=sys.stderr)
+        return status
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def _run(argv: list[str] | None) -> int:

@@ -25,7 +25,7 @@ def prepare_demo_folder(out: Path) -> None:
             made_by = None
         if made_by != MADE_BY:
             raise recording.RecordingError(f"{out} exists and was not written by arches demo; "
-                                           "move it away or pass --out")
+                                           "move it away or choose another --out")
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
 

@@ -51,18 +51,41 @@ def experiment_of_manifest(folder: Path, manifest: dict | None = None) -> Experi
     return experiment_from_dict(data, str(folder / recording.MANIFEST), data.get("name", folder.name))
 
 
-def _progress(task: BedTask) -> dict:
-    try:
-        return json.loads(task.progress_path.read_text())
-    except (OSError, ValueError):
-        return {"taps_done": 0}
+class ProgressFile:
+    """The lines a bed appends to its progress file (record._write_progress), read as they come:
+    new() gives those written since the last call, from where the file ended when this reader was
+    made (a resumed run's file still holds the killed run's lines); last is the latest line."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.offset = path.stat().st_size if path.exists() else 0
+        self.last: dict = {"taps_done": 0}
+
+    def new(self) -> list[dict]:
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self.offset)
+                data = f.read()
+        except OSError:
+            return []
+        complete = data[:data.rfind(b"\n") + 1]  # a line still being written waits for the next call
+        self.offset += len(complete)
+        lines = []
+        for line in complete.splitlines():
+            try:
+                lines.append(json.loads(line))
+            except ValueError:  # not written by arches: skipped, as a missing file is
+                continue
+        if lines:
+            self.last = lines[-1]
+        return lines
 
 
-def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int]) -> bool:
+def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int], progress: dict[int, ProgressFile]) -> bool:
     if task.parent_log is None:
         return True
     parent = by_log[task.parent_log]
-    return parent.bed in finished or _progress(parent).get("taps_done", 0) > task.parent_tap
+    return parent.bed in finished or progress[parent.bed].last.get("taps_done", 0) > task.parent_tap
 
 
 def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, executor: str = "local",
@@ -94,22 +117,23 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     by_log = {str(t.log_path): t for t in tasks}
     outcomes: dict[int, BedOutcome] = {}
     total = sum(len(t.schedule) for t in tasks)
-    seen: dict[int, int] = {}
-    clock: dict[int, tuple[int, float]] = {}  # bed -> (taps done, its seconds) when last polled
+    progress = {t.bed: ProgressFile(t.progress_path) for t in tasks}
+    clock: dict[int, tuple[int, float]] = {}  # bed -> (taps done, its seconds) at its last line
     samples: list[tuple[str, float, float]] = []  # (phase, Gamma, seconds) of the taps seen
 
     def poll():
-        infos = {t.bed: (_progress(t) if t.bed not in finished else {"taps_done": len(t.schedule)}) for t in tasks}
-        saved = [info.get("taps_done", 0) for info in infos.values()]
-        done = sum(saved)
+        lines = {t.bed: progress[t.bed].new() for t in tasks}
+        saved = {t.bed: len(t.schedule) if t.bed in finished else progress[t.bed].last.get("taps_done", 0)
+                 for t in tasks}
         for t in tasks:
-            info = infos[t.bed]
-            if "seconds" in info:
-                samples.extend(tap_samples(clock.get(t.bed), info))
-                clock[t.bed] = (info["taps_done"], info["seconds"])
-            if t.bed not in finished and info.get("taps_done", 0) != seen.get(t.bed) and "gamma" in info:
-                seen[t.bed] = info["taps_done"]
-                left = eta_seconds(experiment.protocol, samples, saved, workers)
+            for info in lines[t.bed]:
+                if "seconds" in info:
+                    samples.extend(tap_samples(clock.get(t.bed), info))
+                    clock[t.bed] = (info["taps_done"], info["seconds"])
+                if "gamma" not in info:  # a bed's first line, written when it starts
+                    continue
+                done = sum(saved.values())  # the count now: lines read together share it
+                left = eta_seconds(experiment.protocol, samples, list(saved.values()), workers)
                 report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
                        f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
                        f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
@@ -133,7 +157,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
         try:
             pending, running = list(todo), {}
             while pending or running:
-                for task in [t for t in pending if _ready(t, by_log, finished)]:
+                for task in [t for t in pending if _ready(t, by_log, finished, progress)]:
                     pending.remove(task)
                     running[pool.submit(run_bed, task)] = task
                 # Never idle with beds pending: a bed without a parent is ready at once, and one
@@ -195,7 +219,7 @@ def check_executor(executor: str, scheduler: str | None, reach: bool = False) ->
         raise ExperimentError(f"unknown executor {executor!r} (local or dask)")
     if executor == "dask":
         if importlib.util.find_spec("distributed") is None:
-            raise ExperimentError("--executor dask needs dask.distributed: pip install 'arches[dask]'")
+            raise ExperimentError("--executor dask needs dask.distributed: .venv/bin/pip install -e '.[dask]' in the checkout")
         if not scheduler:
             raise ExperimentError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
         if reach:

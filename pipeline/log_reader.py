@@ -118,6 +118,8 @@ class LogReader:
         with open(self.path, "rb") as f:
             head = f.read(len(MCAP_MAGIC))
         if head != MCAP_MAGIC:
+            if not head:
+                raise LogCutAtStart(f"{self.path}: the file is empty")
             if MCAP_MAGIC.startswith(head):
                 raise LogCutAtStart(f"{self.path}: cut short before its first message")
             raise LogError(f"{self.path}: not an MCAP file")

@@ -240,7 +240,10 @@ def experiment_from_dict(data: dict, where: str, name: str) -> Experiment:
 
 def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
-    experiment = experiment_from_dict(read_toml(path), str(path), path.stem)
+    data = read_toml(path)
+    if data and not {"scene", "protocol", "name"} & set(data):
+        data = {"scene": data}  # a scene file (keys at top level), read as `arches deposit` reads it
+    experiment = experiment_from_dict(data, str(path), path.stem)
     # The name of a new experiment is its default folder, recordings/NAME: one path component,
     # so that it can neither point elsewhere nor be recordings/ itself (which --force would
     # empty). Checked here, not in Experiment: a recording made before keeps its name.

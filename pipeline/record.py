@@ -58,7 +58,7 @@ class BedTask:
 
     @property
     def progress_path(self) -> Path:
-        return Path(self.folder) / f"bed-{self.bed:03d}.progress.json"
+        return Path(self.folder) / f"bed-{self.bed:03d}.progress.jsonl"
 
 
 @dataclass
@@ -304,15 +304,17 @@ def _coordinator_gone() -> bool:
 
 
 def _write_progress(task: BedTask, taps_done: int, entry: SavedTap | None, t_start: float) -> None:
-    """A small file the coordinator polls: progress and readiness of a bed, for any executor."""
+    """A line appended to a file the coordinator reads (experiment.ProgressFile): progress and
+    readiness of a bed, for any executor. One line per saved configuration, so that none goes
+    unreported however many a bed saves between two looks; one write of a whole line, so that a
+    reader finds complete lines and at most a partial last one."""
     info = {"bed": task.bed, "taps_done": taps_done, "taps_total": len(task.schedule),
             "seconds": time.perf_counter() - t_start}
     if entry is not None:
         info.update(gamma=entry.gamma, phase=entry.phase, settled=entry.settled,
                     settle_steps=entry.settle_steps, phi=entry.phi)
-    tmp = task.progress_path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(info))
-    os.replace(tmp, task.progress_path)
+    with open(task.progress_path, "a") as f:
+        f.write(json.dumps(info) + "\n")
 
 
 def _frame(writer: LogWriter, sim: Simulation, tap: int) -> None:

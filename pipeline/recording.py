@@ -124,6 +124,24 @@ def _check_beds(path: Path, beds) -> None:
                 raise RecordingError(f"{path}: beds[{k}].{key} must be {what}, got {bed[key]!r:.60}")
 
 
+def unfinished(path: Path) -> str | None:
+    """What a recording folder's manifest says is left to do (None: finished, or a single log),
+    for the commands that read an unfinished recording as it stands."""
+    if path.is_file():
+        return None
+    manifest = read_manifest(path)
+    beds = manifest["beds"]
+    done = sum(bed["status"] == "complete" for bed in beds)
+    if manifest.get("status", "complete") == "complete" and done == len(beds):  # (older manifests: no status)
+        return None
+    failed = [bed["bed"] for bed in beds if bed["status"] not in ("complete", "pending", "running")]
+    if failed:
+        return (f"{path} did not finish: {done} of {len(beds)} beds complete, bed(s) "
+                f"{', '.join(map(str, failed))} failed (see {MANIFEST})")
+    return (f"{path} is not finished: {done} of {len(beds)} beds complete; continue it with "
+            f"arches record --resume --out {shlex.quote(str(path))}")
+
+
 def logs(path: Path) -> list[Path]:
     """The bed logs of a recording folder, or the one log file given."""
     if path.is_file():

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline import recording
 from tracker.span_model import span_density
 
 FIGURES = ("fig2_snapshots.png", "fig3_z_phi.png", "fig4_arches_per_disk.png", "fig5_arch_sizes.png",
@@ -110,6 +111,16 @@ def _n_of_s(arches: pd.DataFrame, configs: pd.DataFrame, n: int, criterion: str)
     return mean, err
 
 
+def _beds_text(runs: pd.DataFrame, n: int) -> str:
+    """The recording's beds and the constant-Gamma runs started from them (each a log, numbered as
+    a bed: the runs table has a row per log)."""
+    constant = int((runs["start_log"] != "").sum()) if "start_log" in runs else 0
+    beds = len(runs) - constant
+    text = f"{beds} bed{'s' if beds != 1 else ''} of {n} disks"
+    return text + (f" and {constant} constant-Gamma run{'s' if constant != 1 else ''} started from them "
+                   f"({len(runs)} logs)" if constant else "")
+
+
 def make_report(folder: Path, force: bool = False) -> list[Path]:
     """Write folder/figures/ and folder/report.md; existing ones are replaced only with force."""
     import matplotlib
@@ -130,8 +141,10 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     rev, rev_label = _reversible(taps), _reversible_label(taps)
     gammas = _two_gammas(taps)
     starts = int((taps["phase"] == "start").sum())
-    lines = [f"# arches report: {folder.name}", "",
-             f"{len(runs)} bed{'s' if len(runs) != 1 else ''} of {n} disks, {len(taps)} saved configurations "
+    left = recording.unfinished(folder)
+    lines = [f"# arches report: {folder.name}", ""] + ([f"**Not finished**: {left}. The figures use the "
+                                                          "configurations recorded so far.", ""] if left else []) + [
+             f"{_beds_text(runs, n)}, {len(taps)} saved configurations "
              f"({int((taps['branch'] == 'reversible').sum())} on the reversible branch"
              + (f"; {starts} of them the constant runs' starting configurations, copies of their parents' taps"
                 if starts else "") + "). "
@@ -140,9 +153,17 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
              "branch's. Error bars: standard errors over the configurations at each Gamma. Fits: a second-"
              "order polynomial in s of the natural log of the mean n(s) per configuration, s = 1 counting "
              "the disks in no arch.", ""]
+    static = [c for c in ("random", "lowest") if (arches["criterion"] == c).any()]
+    if not static:
+        lines += ["Fig. 7 shows the dynamic supports only: the tables hold no static criteria (replayed with "
+                  "--no-static; `arches replay --force` without it adds them).", ""]
 
-    # Fig. 3: z, z_support (reversible) and phi (with the irreversible branch in an inset).
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    # Fig. 3: z, z_support (reversible) and phi; both branches' phi in a panel of their own (the
+    # paper's inset), which an inset drawn over (b) hid part of the data behind.
+    branches = {branch: _by_gamma(taps[taps["branch"] == branch], "phi") for branch in ("irreversible", "reversible")}
+    branches = {branch: g for branch, g in branches.items() if not g.empty}  # none in a recording of constant taps
+    fig, axes = plt.subplots(1, 3 if branches else 2, figsize=(14 if branches else 10, 4))
+    a, b = axes[0], axes[1]
     for column, label, style in (("z", "<z>", "--o"), ("z_support", "<z>_support", "-s")):
         g = _by_gamma(rev, column)
         a.errorbar(g.index, g["mean"], yerr=g["err"], fmt=style, ms=3, label=label)
@@ -150,14 +171,11 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     g = _by_gamma(rev, "phi")
     b.errorbar(g.index, g["mean"], yerr=g["err"], fmt="-o", ms=3)
     b.set_xlabel("Gamma"), b.set_ylabel("phi"), b.set_title("(b) packing fraction")
-    inset = b.inset_axes([0.55, 0.55, 0.4, 0.38])
-    for branch, style in (("irreversible", "-"), ("reversible", "-")):
-        g = _by_gamma(taps[taps["branch"] == branch], "phi")
-        if not g.empty:
-            inset.plot(g.index, g["mean"], style, lw=1, label=branch)
-    inset.tick_params(labelsize=6)
-    if inset.get_lines():  # a recording of constant taps only has neither branch
-        inset.legend(fontsize=5)
+    if branches:
+        c = axes[2]
+        for branch, g in branches.items():
+            c.plot(g.index, g["mean"], "-", lw=1, label=branch)
+        c.set_xlabel("Gamma"), c.set_ylabel("phi"), c.legend(fontsize=7), c.set_title("(c) both branches")
     fig.tight_layout()
     paths = [out / "fig3_z_phi.png"]
     fig.savefig(paths[-1], dpi=120)
@@ -221,7 +239,7 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     # Fig. 7: n(s) from the dynamic supports and both static criteria, high Gamma (low in an inset).
     fig, ax = plt.subplots(figsize=(5, 4))
     for gamma, target in zip(gammas[::-1], (ax, ax.inset_axes([0.55, 0.55, 0.4, 0.38]))):
-        for criterion, marker in (("dynamic", "o"), ("random", "^"), ("lowest", "v")):
+        for criterion, marker in [("dynamic", "o")] + [(c, m) for c, m in (("random", "^"), ("lowest", "v")) if c in static]:
             mean, _ = _n_of_s(arches, _configs_at(taps, gamma), n, criterion)
             s = np.nonzero(mean > 0)[0]
             s = s[s >= 2]

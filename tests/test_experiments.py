@@ -273,12 +273,14 @@ def test_force_replaces_recordings_only(tmp_path):
     assert (rec / "bed-000.mcap").read_bytes() == b"my own notes, not a log"
 
 
-def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
+@pytest.mark.parametrize("stop, how, status", [("ctrl-c", "interrupted", 130), ("kill", "terminated", 143)])
+def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path, stop, how, status):
     config = tmp_path / "tiny.toml"
     config.write_text(TINY.format(taps=400))
     out = tmp_path / "rec"
-    # Two workers, one busy and one idle, and the signal to the whole process group, as a
-    # terminal sends Ctrl-C: before, each worker printed its own KeyboardInterrupt traceback.
+    # Two workers, one busy and one idle. Ctrl-C: SIGINT to the whole process group, as a
+    # terminal sends it (before, each worker printed its own KeyboardInterrupt traceback);
+    # kill: SIGTERM to the coordinator alone (before, it died without the resume line).
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "record", "--config", str(config), "--out",
                              str(out), "--workers", "2", "--quiet"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -286,10 +288,13 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
     while proc.poll() is None and _complete_taps(out) < 3 and time.monotonic() < deadline:
         time.sleep(0.02)
     workers = child_processes(proc.pid)
-    os.killpg(proc.pid, signal.SIGINT)
+    if stop == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.terminate()
     err = proc.communicate(timeout=60)[1]
-    assert proc.returncode == 130 and err.count("\n") == 1, err
-    assert f"arches record --resume --out {out}" in err
+    assert proc.returncode == status and err.count("\n") == 1, err
+    assert f"arches: {how}; every completed tap is kept" in err and f"arches record --resume --out {out}" in err
     # Ended with the coordinator. Multiprocessing's resource tracker, also a child, exits only
     # once every other process has closed its pipe: it was seen alive the instant the
     # coordinator had returned, so the children get a moment to finish exiting.
@@ -298,6 +303,15 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path):
         time.sleep(0.05)
     assert workers and not [pid for pid in workers if alive(pid)]
     assert _complete_taps(out) >= 3
+    # Read as it stands, the stopped recording says it is not finished: once, replay and report
+    # said nothing of it, and a log its writer closed cleanly read as a whole bed.
+    replayed = _cli("replay", str(out))
+    assert replayed.returncode == 0 and replayed.stderr.count("\n") == 1, replayed.stderr
+    assert "is not finished: 0 of 1 beds complete" in replayed.stderr and "--resume" in replayed.stderr
+    assert "the bed stopped after" in replayed.stdout and "of its 401 saved configurations" in replayed.stdout
+    reported = _cli("report", str(out))
+    assert reported.returncode == 0 and "is not finished" in reported.stderr, reported.stderr
+    assert "**Not finished**" in (out / "report.md").read_text()
     assert _cli("record", "--resume", "--out", str(out), "--workers", "2", "--quiet").returncode == 0
 
 

@@ -218,3 +218,31 @@ def test_cli_record_and_replay(tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"hello")
     bad = _arches("replay", str(tmp_path / "junk.mcap"))
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "not an MCAP file" in bad.stderr
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    empty = _arches("replay", str(tmp_path / "empty.mcap"))
+    assert empty.returncode == 2 and "the file is empty" in empty.stderr
+
+
+def test_a_digest_mismatch_says_that_no_tables_were_written(tmp_path, monkeypatch, capsys):
+    # In-process, with one saved configuration's digest made wrong as the replay reports it.
+    import pipeline.replay
+    from pipeline import cli
+
+    real = pipeline.replay.replay_log
+
+    def spoiled(path, on_tap=None, **kw):
+        def wrong(t):
+            t.digest_ok = t.tap != 1
+            on_tap(t)
+        result = real(path, on_tap=wrong, **kw)
+        result.taps[1].digest_ok = False
+        return result
+
+    monkeypatch.setattr(pipeline.replay, "replay_log", spoiled)
+    folder = tmp_path / "small-64"
+    shutil.copytree(DATA / "small-64", folder)
+    assert cli.main(["replay", str(folder)]) == 1
+    out, err = capsys.readouterr()
+    assert "DIGEST MISMATCH" in out and "1 digest differs" in out
+    assert err.count("\n") == 1 and "no tables written" in err
+    assert not (folder / "tables").exists()

@@ -26,6 +26,11 @@ def test_report_on_the_committed_log_makes_every_figure(tmp_path):
         assert path.stat().st_size > 5_000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"figures/{name}" in (folder / "report.md").read_text()
     assert "Gamma 1 (3 configurations)" in (folder / "report.md").read_text()
+    assert "Not finished" not in (folder / "report.md").read_text() and "no static criteria" not in out.stdout
+    # Tables replayed without the static criteria: Fig. 7 shows the dynamic supports only, and says so.
+    assert _cli("replay", str(folder), "--no-static", "--force").returncode == 0
+    assert _cli("report", str(folder), "--force").returncode == 0
+    assert "the tables hold no static criteria" in (folder / "report.md").read_text()
 
 
 def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):

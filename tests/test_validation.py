@@ -1,4 +1,5 @@
 """Bad scenes and flags get one clear line, from the API and from the command line."""
+import json
 import subprocess
 import sys
 
@@ -101,9 +102,31 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
                            # The subcommand's help lists its flags; the top one pointed at arches --help.
                            (("replay", "x", "--bogus"), "unrecognized arguments: --bogus (see arches replay --help)"),
                            (("view", "x", "--taps", "-1:2"), "is written --flag=VALUE"),
-                           (("bench", "--compare", str(tmp_path)), "is not an arches checkout")]:
+                           (("bench", "--compare", str(tmp_path)), "is not an arches checkout"),
+                           # An empty --out meant the default folder, silently.
+                           (("record", "--taps", "1", "--out", ""), "argument --out: must not be empty"),
+                           (("view", str(tmp_path), "--out", str(tmp_path / "x.txt")), "a Rerun recording's name ends in .rrd"),
+                           (("report", str(tmp_path)), "is not a recording (no manifest.json)")]:
         out = _arches(*args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and expected in out.stderr, out.stderr
+
+
+def test_version_and_an_output_folder_that_cannot_be_made(tmp_path):
+    out = _arches("--version")
+    assert out.returncode == 0 and out.stdout.startswith("arches ")
+    # /proc refuses new folders with ENOENT: one line, not a traceback.
+    out = _arches("record", "--taps", "1", "--out", "/proc/arches-test")
+    assert out.returncode == 1 and out.stderr.count("\n") == 1 and "/proc/arches-test" in out.stderr, out.stderr
+
+
+def test_record_takes_a_scene_file_as_deposit_does(tmp_path):
+    # Scene keys at the top level: deposit took the file, record said "unknown table or key".
+    path = tmp_path / "scene.toml"
+    path.write_text("n_particles = 16\nbox_width = 5.0\nfill_height = 20.0\n")
+    out = _arches("record", "--config", str(path), "--out", str(tmp_path / "r"), "--quiet")
+    assert out.returncode == 0, out.stderr
+    manifest = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert manifest["scene"]["n_particles"] == 16 and manifest["protocol"]["kind"] == "deposit"
 
 
 def test_cli_reports_a_blow_up_in_one_line(tmp_path):
