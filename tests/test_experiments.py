@@ -281,9 +281,12 @@ def test_ctrl_c_keeps_the_taps_and_says_how_to_resume(tmp_path, stop, how, statu
     # Two workers, one busy and one idle. Ctrl-C: SIGINT to the whole process group, as a
     # terminal sends it (before, each worker printed its own KeyboardInterrupt traceback);
     # kill: SIGTERM to the coordinator alone (before, it died without the resume line).
+    # SIGINT's default action restored in the child: a suite run as a background job (`make test &`)
+    # has it ignored, and Python then never raises KeyboardInterrupt.
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "record", "--config", str(config), "--out",
                              str(out), "--workers", "2", "--quiet"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while proc.poll() is None and _complete_taps(out) < 3 and time.monotonic() < deadline:
         time.sleep(0.02)
