@@ -31,6 +31,31 @@ def test_sliding_disk_ends_rolling_at_two_thirds():
     assert vx + omega * scene.radius == pytest.approx(0.0, abs=1e-6)  # rolling: no slip
 
 
+def test_tangential_spring_and_dashpot_follow_the_damped_oscillator():
+    # A disk resting on the base is given a small horizontal speed v0: the contact sticks
+    # (gamma_s v0 = 0.4 of mu m g at the start, less after), and the spring zeta obeys
+    # m_eff zeta'' = -k_s zeta - gamma_s zeta', zeta'(0) = -v0 (zeta' = v_t = -v_x - R omega),
+    # with 1/m_eff = 1/m + R^2/I (the force moves the disk and turns it). The tangential
+    # dashpot sees the half-step velocity, which lags by dt/2 and makes the mass lighter by
+    # gamma_s dt/2 (README, Integration): with that, the rest of the error is second order
+    # (2.6e-4 of the peak measured); without it 3%, and gamma_s 1.25x too large gives 16%.
+    scene = single_disk_scene()
+    v0 = 1e-3
+    s = sim.Simulation(scene, [[5.0, scene.radius - scene.mass * scene.gravity / scene.k_n]], [[v0, 0.0]])
+    times, zetas = [], []
+    for _ in range(200):  # the slow root decays as exp(-160 t): 200 steps see most of it
+        s.run(1)
+        (c,) = s.contacts()
+        times.append(s.time)
+        zetas.append(c["zeta"])
+    m_eff = 1.0 / (1.0 / scene.mass + scene.radius**2 / scene.inertia) - scene.gamma_s * scene.dt / 2
+    root = math.sqrt(scene.gamma_s**2 - 4 * m_eff * scene.k_s)  # overdamped at the paper's values
+    s1, s2 = (-scene.gamma_s + root) / (2 * m_eff), (-scene.gamma_s - root) / (2 * m_eff)
+    t = np.array(times)
+    exact = -v0 * (np.exp(s1 * t) - np.exp(s2 * t)) / (s1 - s2)
+    assert np.max(np.abs(np.array(zetas) - exact)) < 2e-3 * np.max(np.abs(exact))
+
+
 @pytest.mark.parametrize("theta_deg", [20.0, 45.0, 60.0, 75.0])
 def test_incline_rolls_or_slides(theta_deg):
     scene = single_disk_scene(tilt_degrees=theta_deg)

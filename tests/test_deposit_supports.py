@@ -91,4 +91,6 @@ def test_eq1_and_support_number_differ_by_the_undefined_slots(settled):
         assert m == mutual_pair_count_any_side(s.n_left, s.n_right)  # links always join left-right
         zs, z1 = z_support(s.n_left, s.n_right, m), z_support_eq1(A.size_distribution(n, arches))
         assert z1 - zs == pytest.approx(2 * undefined_slots(s.n_left, s.n_right) / n, abs=1e-12)
-        assert 2.5 < zs < 4.0 and len(arches) > 10
+        # Settled beds of this scene give z_support 3.09-3.12 on average and about 0.03 from bed to
+        # bed (24 beds, docs/benchmarks.md, accuracy): five such spreads either side.
+        assert 2.95 < zs < 3.25 and len(arches) > 10

@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from pipeline.report import FIGURES
 
 DATA = Path(__file__).parent / "data" / "small-64"
@@ -79,3 +81,26 @@ def test_a_constant_runs_starting_copy_is_left_out_and_the_report_says_which_tap
     assert len(kept) == 2 and "1 of them the constant runs' starting configurations" in text
     assert f"all taps, there being no reversible branch: peak at Gamma 1, {kept['arches_per_disk'].mean():.4f}" in text
     assert "Gamma 1 (2 configurations)" in text and f"arches per disk {kept['arches_per_disk'].mean():.4f}" in text
+
+
+def test_the_reports_means_and_standard_errors_by_hand():
+    import math
+
+    import numpy as np
+    import pandas as pd
+
+    from pipeline.report import _by_gamma, _n_of_s
+
+    # Three configurations of 10 disks: arches of sizes 2, 2, 3; one of size 2; none at all.
+    configs = pd.DataFrame({"run": ["r"] * 3, "bed": [0] * 3, "tap": [1, 2, 3]})
+    arches = pd.DataFrame({"run": ["r"] * 5, "bed": [0] * 5, "tap": [1, 1, 1, 2, 1],
+                           "criterion": ["dynamic"] * 4 + ["random"], "size": [2, 2, 3, 2, 4]})
+    mean, err = _n_of_s(arches, configs, 10, "dynamic")
+    # n(1), the disks in no arch: 10 - 7, 10 - 2 and 10; n(2): 2, 1, 0; n(3): 1, 0, 0.
+    assert mean[1:4].tolist() == pytest.approx([(3 + 8 + 10) / 3, 1.0, 1 / 3])
+    assert err[1] == pytest.approx(np.std([3, 8, 10], ddof=1) / math.sqrt(3))
+    assert err[2] == pytest.approx(1.0 / math.sqrt(3)) and mean[4] == 0  # the size-4 arch is "random"'s
+    taps = pd.DataFrame({"gamma": [1.0, 1.0, 1.0, 2.0], "phi": [1.0, 2.0, 3.0, 5.0]})
+    g = _by_gamma(taps, "phi")
+    assert g.loc[1.0, "mean"] == 2.0 and g.loc[1.0, "err"] == pytest.approx(1 / math.sqrt(3))
+    assert g.loc[2.0, "mean"] == 5.0 and g.loc[2.0, "err"] == 0.0  # one configuration: no spread to show

@@ -25,13 +25,13 @@ def _rows(n):
     return full_start, full_j
 
 
-def apply(points, left, right, vy=-0.1, box_y=0.0, width=WIDTH):
+def apply(points, left, right, vy=-0.1, box_y=0.0, width=WIDTH, box_v=0.0):
     """One protocol pass for disk 0 of `points`, given its supports (left, right)."""
     pos = np.array(points, dtype=np.float64)
     vel = np.zeros_like(pos)
     vel[0, 1] = vy
     full_start, full_j = _rows(len(pos))
-    return protocol_pass(pos, vel, 0, left, right, full_start, full_j, box_y, 0.0, 0.5, width)
+    return protocol_pass(pos, vel, 0, left, right, full_start, full_j, box_y, box_v, 0.5, width)
 
 
 # (a) on the base
@@ -171,6 +171,19 @@ def test_e2_first_support_on_its_side():
 def test_e2_takes_the_lowest_contact_point():
     assert apply([I, (4.4, 4.6), (5.6, 4.3)], U, U) == (U, 2)
     assert apply([I, (4.4, 4.3), (5.6, 4.6)], U, U) == (1, U)
+
+
+def test_a_moving_box_is_seen_from_the_box():
+    # During a tap the base is at box_y and moves at box_v: "on the base" and "falling"
+    # (case e) are measured against the box, not the lab.
+    assert apply([(5.0, 0.79)], W, W, box_y=0.3) == (W, W)  # still on the raised base
+    assert apply([(5.0, 0.79)], W, W) == (U, U)  # the same height with the base at 0
+    assert apply([(5.0, 0.79)], U, U, box_y=0.3) == (W, W)  # (e1) onto the raised base
+    # Rising in the lab at 0.1 while the box rises at 0.2: falling towards it, so it takes L.
+    assert apply([I, L], U, U, vy=0.1, box_v=0.2) == (1, U)
+    # Falling in the lab at 0.1 while the box falls at 0.3: rising from it, so it takes nothing.
+    assert apply([I, L], U, U, vy=-0.1, box_v=-0.3) == (U, U)
+    assert apply([(5.0, 0.79)], U, U, vy=-0.1, box_y=0.3, box_v=-0.3) == (U, U)
 
 
 def test_e_a_wall_is_never_a_first_support():

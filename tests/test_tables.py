@@ -86,6 +86,34 @@ def test_arches_table_matches_particles_and_spans(written):
         assert row["z"] == pytest.approx(group["contacts"].mean())
         undefined = int((group["n_left"] == U).sum() + (group["n_right"] == U).sum())
         assert row["z_support_eq1"] - row["z_support"] == pytest.approx(2 * undefined / 64)
+        assert row["arches_per_disk"] == len(recomputed) / 64
+        assert row["mean_arch_size"] == pytest.approx(np.mean([len(a) for a in recomputed]))
+
+
+def test_taps_columns_from_the_log_and_static_rows_from_static_supports(written):
+    # ke, amplitude and the static criteria's arches recomputed from the replayed log itself.
+    from pipeline.replay import replay_log
+    from tracker.contacts import key_pairs
+
+    folder, paths = written
+    taps = pd.read_parquet(paths["taps"]).set_index("tap")
+    arches = pd.read_parquet(paths["arches"])
+    runs = pd.read_parquet(paths["runs"]).iloc[0]
+    result = replay_log(folder / "bed-000.mcap", keep_frames=True)
+    for t in result.taps:
+        f, row = t.frame, taps.loc[t.tap]
+        inertia = runs["mass"] * runs["diameter"] ** 2 / 8  # a uniform disk, written out
+        ke = 0.5 * runs["mass"] * np.sum(f["vx"] ** 2 + f["vy"] ** 2) + 0.5 * inertia * np.sum(f["omega"] ** 2)
+        assert row["ke"] == pytest.approx(ke / 64, rel=1e-12)
+        assert row["amplitude"] == pytest.approx(row["gamma"] / runs["omega"] ** 2, rel=1e-12)  # Gamma = A w^2
+        i, j = key_pairs(64, t.state.contacts)  # z counted from the contact list, not per disk
+        assert row["z"] == pytest.approx((len(i) + np.count_nonzero(j >= 0)) / 64, rel=1e-12)
+        positions = np.column_stack([f["x"], f["y"]])
+        for criterion in ("random", "lowest"):
+            left, right = static_supports(positions, t.state.contacts, runs["box_width"], criterion,
+                                          seed=T.static_seed(int(runs["seed"]), 0, t.tap))
+            rows = arches[(arches["tap"] == t.tap) & (arches["criterion"] == criterion)].sort_values("arch")
+            assert [list(m) for m in rows["members"]] == [a.tolist() for a in A.arches(left, right)]
 
 
 # Static criteria on hand-built configurations. Disk 0 at (5, 5); partners below-left and

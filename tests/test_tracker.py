@@ -108,3 +108,38 @@ def test_contact_keys_and_coordination():
     keys = contact_set(3, i, j)
     assert per_disk_counts(3, keys).tolist() == [2, 2, 2]
     assert coordination(3, i, j) == pytest.approx(6 / 3)
+
+
+def test_disk_area_between_two_lines_matches_quadrature():
+    from tracker.measures import disk_area_between
+
+    # The chord at height t is 2 sqrt(r^2 - (t - y)^2): its midpoint-rule integral over [lo, hi].
+    r = 0.5
+    for y, lo, hi in [(1.0, 0.0, 3.0), (1.0, 0.8, 1.1), (1.0, 1.3, 2.0), (2.0, 0.0, 1.6), (1.0, 1.6, 2.0)]:
+        t = np.linspace(lo, hi, 200_001)
+        mid = 0.5 * (t[1:] + t[:-1])
+        chord = 2 * np.sqrt(np.clip(r * r - (mid - y) ** 2, 0.0, None))
+        expected = float(np.sum(chord * np.diff(t)))
+        assert disk_area_between(np.array([y]), r, lo, hi)[0] == pytest.approx(expected, abs=1e-6)
+
+
+def test_packing_fraction_matches_a_pixel_count_in_the_bulk_band():
+    # A jittered triangular crystal, 8 d wide and 12 rows high; phi counted on a grid of
+    # 1600 x 1600 points of the band [2 d, top - 3 d] written out here (DESIGN.md Sec. 4): the
+    # pixel count's error is about perimeter x pixel / area, under 1e-3 here.
+    from tracker.measures import packing_fraction
+
+    rng = np.random.default_rng(5)
+    rows = [(x + 0.5 * (k % 2), 0.5 + k * 0.9) for k in range(12) for x in np.arange(0.55, 7.5, 1.05)]
+    xy = np.array(rows) + rng.uniform(-0.01, 0.01, size=(len(rows), 2))
+    gaps = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)) + np.eye(len(xy)) * 9
+    assert gaps.min() > 1.0  # no overlaps: the disks' union is their sum, as phi counts it
+    width = 8.2
+    top = xy[:, 1].max() + 0.5
+    lo, hi = 2.0, top - 3.0
+    gx, gy = np.meshgrid((np.arange(1600) + 0.5) * width / 1600, lo + (np.arange(1600) + 0.5) * (hi - lo) / 1600)
+    inside = np.zeros(gx.shape, bool)
+    for x, y in xy:
+        inside |= (gx - x) ** 2 + (gy - y) ** 2 < 0.25
+    assert packing_fraction(xy, width) == pytest.approx(inside.mean(), abs=1e-3)
+    assert 0.7 < inside.mean() < 0.9  # a dense crystal (pi / sqrt(12) = 0.907 when touching)
