@@ -266,7 +266,10 @@ def bench_features(scene: Scene, quick: bool) -> None:
     everything = kernel.Features(events=True)
 
     def variant(features, **changes):
-        s = Simulation.from_checkpoint(scene.replace(**changes), bed.checkpoint(),
+        state = bed.checkpoint()
+        if changes.get("rotation") is False:  # a scene without rotation holds every spin at zero
+            state["spins"] = np.zeros_like(state["spins"])
+        s = Simulation.from_checkpoint(scene.replace(**changes), state,
                                        supports=features.supports, events=features.events)
         s._features = lambda: features  # the benchmark picks the variant, not the scene
         s.run(10)
