@@ -50,3 +50,28 @@ def test_frictionless_head_on_keeps_spin_zero(free_scene):
     # A head-on contact has no tangential velocity, so no torque may appear: exactly zero.
     assert np.all(s.spins == 0.0)
     assert np.all(s.velocities[:, 1] == 0.0)
+
+
+def test_oblique_disk_disk_impact_conserves_momentum_and_nearly_angular_momentum(free_scene):
+    # Two equal disks meet off-centre (impact parameter 0.5 d) without gravity: friction spins
+    # both the same way (each torque is -R F_t). Pair forces are equal and opposite, so the
+    # momentum is kept to rounding. The torques use R, not half the centre distance, so the
+    # angular momentum about the origin changes by at most the peak overlap (undamped:
+    # v_n sqrt(m_eff / k_n)) times the tangential impulse (I w / R from the final spins): 6e-4
+    # here, 1.3e-4 measured; a torque of the wrong sign on one disk would change it by 2 I w = 0.16.
+    sc = free_scene
+    s = sim.Simulation(sc, [[8.0, 5.0], [11.0, 5.5]], [[1.0, 0.0], [-1.0, 0.0]])
+
+    def angular_momentum():
+        p, v = s.positions, s.velocities
+        return float(np.sum(sc.mass * (p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0])) + sc.inertia * s.spins.sum())
+
+    before = angular_momentum()
+    s.run(30000)
+    assert len(s.contacts()) == 0  # the disks have separated
+    assert np.abs(s.velocities.sum(axis=0)).max() < 1e-12
+    spins = s.spins
+    assert spins[0] == spins[1] and spins[0] > 0.3  # friction acted, on both alike
+    v_n = 2.0 * np.sqrt(1 - 0.5**2)  # the approach speed along the normal at contact
+    bound = v_n * np.sqrt(0.5 * sc.mass / sc.k_n) * sc.inertia * abs(spins[0]) / sc.radius
+    assert abs(angular_momentum() - before) < bound
