@@ -73,6 +73,20 @@ def test_b4_left_support_moved_right():
     assert apply([I, moved, R], 1, 2) == (U, 1)  # moved (y 4.1) is lower than R (4.4)
 
 
+def test_b4_both_supports_on_the_wrong_side():
+    # L now right of i and R left of it, both touching: the right support is handled first,
+    # so the lower of the two becomes the left one (module docstring); the passes that follow
+    # put it back on its side and find the other: (R, L) as the fixed point.
+    swapped_l, swapped_r = (5.7, 4.4), (4.3, 4.5)
+    assert apply([I, swapped_l, swapped_r], 1, 2) == (1, U)
+    pos = np.array([I, swapped_l, swapped_r], dtype=np.float64)
+    n_left, n_right = np.array([1, U, U]), np.array([2, U, U])
+    full_start, full_j = _rows(3)
+    update_supports(pos, np.zeros_like(pos), n_left, n_right, full_start, full_j, 0.0, 0.0, 0.5, WIDTH,
+                    0, False, np.zeros((8, 5), np.int64), 0, np.array([2, 1, 1]))
+    assert (n_left[0], n_right[0]) == (2, 1)
+
+
 def test_b5_chord_above_centre_drops_the_higher():
     assert apply([I, (4.1, 5.35), (5.95, 5.2)], 1, 2) == (U, 2)
     assert apply([I, (4.05, 5.2), (5.9, 5.35)], 1, 2) == (1, U)
@@ -90,6 +104,16 @@ def test_c1_takes_the_lowest_contact_point():
     low, high = (4.25, 4.6), (4.1, 5.0)  # both touch on the left, both pass the chord test
     assert apply([I, R, high, low], U, 1) == (3, 1)
     assert apply([I, R, low, high], U, 1) == (2, 1)
+
+
+def test_c1_a_tie_of_contact_heights_goes_to_the_lower_index():
+    # Two candidates on the right with contact points at the same height; the partner list
+    # given highest index first, so that the first one met is not the one the rule picks.
+    pos = np.array([I, L, (5.6, 4.3), (5.2, 4.3)], dtype=np.float64)
+    full_start = np.array([0, 3, 3, 3, 3], dtype=np.int64)
+    full_j = np.array([3, 2, 1], dtype=np.int64)
+    vel = np.zeros_like(pos)
+    assert protocol_pass(pos, vel, 0, 1, U, full_start, full_j, 0.0, 0.0, 0.5, WIDTH) == (1, 2)
 
 
 def test_c1_rejects_a_candidate_that_fails_the_chord():
