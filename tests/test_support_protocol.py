@@ -210,6 +210,24 @@ def test_a_moving_box_is_seen_from_the_box():
     assert apply([(5.0, 0.79)], U, U, vy=-0.1, box_y=0.3, box_v=-0.3) == (U, U)
 
 
+def test_b1_two_supports_are_kept_by_a_disk_touching_the_base():
+    # Case (b) looks at the two supports only: touching the base does not make such a disk
+    # base-supported (README, Supports); (c0) does so for a disk with one support.
+    i, left, right = (5.0, 0.49), (4.3, 0.35), (5.7, 0.35)
+    assert apply([i, left, right], 1, 2) == (1, 2)
+    assert apply([i, left, (9.0, 9.0)], 1, U) == (W, W)
+
+
+def test_e2_a_tie_of_contact_heights_goes_to_the_lower_index():
+    # Two contacts below a falling disk at the same height, met higher index first.
+    pos = np.array([I, (4.4, 4.3), (5.6, 4.3)], dtype=np.float64)
+    vel = np.zeros_like(pos)
+    vel[0, 1] = -0.1
+    full_start = np.array([0, 2, 2, 2], dtype=np.int64)
+    full_j = np.array([2, 1], dtype=np.int64)
+    assert protocol_pass(pos, vel, 0, U, U, full_start, full_j, 0.0, 0.0, 0.5, WIDTH) == (1, U)
+
+
 def test_e_a_wall_is_never_a_first_support():
     assert apply([(0.45, 5.0)], U, U) == (U, U)
 
