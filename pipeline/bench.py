@@ -208,7 +208,7 @@ def bench_simulator(scene: Scene, quick: bool, skins) -> None:
     print("The cost of supports and events, of friction and rotation: see the features group.")
 
 
-def _paired_rounds(sims: dict, run_chunk, more) -> dict:
+def _paired_rounds(sims: dict, run_chunk, more) -> tuple[dict, dict]:
     """CPU seconds of each simulation's chunks, and each one's last chunk's result: every round
     runs each once, in an order that turns by one per round, while more(rounds done, the first
     simulation's last result) holds. Paired chunks let the machine's slow spells, which swing

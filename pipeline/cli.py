@@ -44,7 +44,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see {self.prog} --help)")
 
 
-def _count(n: int, noun: str) -> str:
+def _plural(n: int, noun: str) -> str:
     return f"{n:,} {noun}{'' if n == 1 else 's'}"
 
 
@@ -129,6 +129,7 @@ def cmd_record(args) -> int:
     from pathlib import Path
 
     from pipeline import recording
+    from pipeline.beds import bed_tasks
     from pipeline.experiment import check_executor, experiment_of_manifest, run_experiment
     from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
     from sim import Scene
@@ -197,7 +198,7 @@ def cmd_record(args) -> int:
     say = (lambda *a, **k: None) if args.quiet else print
     p = experiment.protocol
     # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.
-    runs = p.beds * len(p.constant_gammas) if p.kind == "annealing" else 0
+    runs = len(bed_tasks(experiment, out)) - p.beds
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
     say(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
         f"from seed {experiment.scene.seed}{runs_text}, {workers} worker(s) ({args.executor}) -> {out}"
@@ -257,8 +258,8 @@ def cmd_replay(args) -> int:
         planned = result.run.get("schedule")
         if isinstance(planned, int) and len(result.taps) < planned:
             note += f"; the bed stopped after {len(result.taps)} of its {planned} saved configurations"
-        print(f"  {_count(len(result.taps), 'saved configuration')}, {result.events:,} events in {wall:.2f} s: "
-              + ("every digest matches" if not bad else f"{_count(bad, 'digest')} differ{'s' if bad == 1 else ''}")
+        print(f"  {_plural(len(result.taps), 'saved configuration')}, {result.events:,} events in {wall:.2f} s: "
+              + ("every digest matches" if not bad else f"{_plural(bad, 'digest')} differ{'s' if bad == 1 else ''}")
               + note)
     if failures:
         if not args.no_tables:
@@ -301,9 +302,8 @@ def cmd_static(args) -> int:
 def cmd_report(args) -> int:
     from pathlib import Path
 
-    from pipeline.report import make_report
-
     from pipeline import recording
+    from pipeline.report import make_report
 
     folder = Path(args.path)
     if not folder.is_dir():

@@ -130,15 +130,17 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                 if "seconds" in info:
                     samples.extend(tap_samples(clock.get(t.bed), info))
                     clock[t.bed] = (info["taps_done"], info["seconds"])
-                if "gamma" not in info:  # a bed's first line, written when it starts
-                    continue
-                done = sum(saved.values())  # the count now: lines read together share it
-                left = eta_seconds(experiment.protocol, samples, list(saved.values()), workers)
-                report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
-                       f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
-                       f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
-                       f"phi {phi_text(info['phi'])} | all beds {done}/{total} configurations, "
-                       f"ETA {_eta(left)}")
+        new = [(t, info) for t in tasks for info in lines[t.bed] if "gamma" in info]  # not a bed's first line
+        if not new:
+            return
+        # One count and one ETA per look: the lines read together share them.
+        done, left = sum(saved.values()), eta_seconds(experiment.protocol, samples, list(saved.values()), workers)
+        for t, info in new:
+            report(f"  bed {t.bed} ({t.kind}, seed {t.scene.seed}): tap {info['taps_done'] - 1}/"
+                   f"{len(t.schedule) - 1}, Gamma {info['gamma']:.4g} ({info['phase']}), "
+                   f"{'settled' if info['settled'] else 'NOT settled'} in {info['settle_steps']:,} steps, "
+                   f"phi {phi_text(info['phi'])} | all beds {done}/{total} configurations, "
+                   f"ETA {_eta(left)}")
 
     def finish(outcome: BedOutcome):
         outcomes[outcome.bed] = outcome

@@ -112,9 +112,9 @@ class _Batch:
         self.clear()
 
 
-def _write_bed(rr, rec, log: Path, prefix: str, first: int, stop: int | None, supports: bool) -> int:
-    """Stream one bed's log into the recording; returns the number of frames sent."""
-    scene = LogReader(log).run["scene"]
+def _write_bed(rr, rec, log: Path, run: dict, prefix: str, first: int, stop: int | None, supports: bool) -> int:
+    """Stream one bed's log (its /run message: run) into the recording; returns the frames sent."""
+    scene = run["scene"]
     width, radius = float(scene["box_width"]), 0.5 * float(scene["diameter"])
     rec.log(prefix, rr.AnnotationContext([rr.AnnotationInfo(id=i, label=label, color=color)
                                           for i, label, color in CLASSES]), static=True)
@@ -172,7 +172,8 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
     rec.send_recording_start_time_nanos(0)
     # Named by the bed's number in its /run message, as the tables name it: a folder's missing
     # logs are skipped, and a single log may be any bed of its recording.
-    prefixes = [f"/bed-{int(LogReader(log).run.get('bed', k)):03d}" for k, log in enumerate(logs)]
+    runs = [LogReader(log).run for log in logs]
+    prefixes = [f"/bed-{int(run.get('bed', k)):03d}" for k, run in enumerate(runs)]
     views = [rrb.Spatial2DView(origin=p, name=p.strip("/")) for p in prefixes]
     blueprint = rrb.Blueprint(
         rrb.Horizontal(rrb.Tabs(*views), rrb.TimeSeriesView(origin="/metrics", name="metrics"), column_shares=[3, 2]),
@@ -184,7 +185,8 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
     partial.open("wb").close()  # a folder that cannot be written fails here, in one line
     try:
         rec.save(str(partial), default_blueprint=blueprint)
-        frames = sum(_write_bed(rr, rec, log, prefix, first, stop, supports) for log, prefix in zip(logs, prefixes))
+        frames = sum(_write_bed(rr, rec, log, run, prefix, first, stop, supports)
+                     for log, run, prefix in zip(logs, runs, prefixes))
         rec.flush()
         rec.disconnect()
         if taps is not None and frames == 0:

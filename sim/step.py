@@ -314,11 +314,17 @@ def compute_forces_flat(pos, vel, omega, force, torque, wall_zeta, wall_touch,
 
 
 @inlined
+def _drifted(pos, vel, force, i, c, dt, half, inv_m):
+    """Coordinate c of disk i after the next half kick and drift, computed as run_steps computes
+    them (the same operations, so the same bits)."""
+    return pos[i, c] + dt * (vel[i, c] + half * force[i, c] * inv_m)
+
+
+@inlined
 def _drift_moved2(pos, vel, force, ref_pos, i, dt, half, inv_m):
-    """Squared distance from ref_pos that disk i reaches in the next drift, computed as the
-    kick and drift of run_steps compute it (the same operations, so the same bits)."""
-    dx = pos[i, 0] + dt * (vel[i, 0] + half * force[i, 0] * inv_m) - ref_pos[i, 0]
-    dy = pos[i, 1] + dt * (vel[i, 1] + half * force[i, 1] * inv_m) - ref_pos[i, 1]
+    """Squared distance from ref_pos that disk i reaches in the next drift."""
+    dx = _drifted(pos, vel, force, i, 0, dt, half, inv_m) - ref_pos[i, 0]
+    dy = _drifted(pos, vel, force, i, 1, dt, half, inv_m) - ref_pos[i, 1]
     return dx * dx + dy * dy
 
 
@@ -431,8 +437,8 @@ def kernel_for(features: Features):
             if counters[NEED_REBUILD] != 0 or moved2 > trigger2:
                 counters[NEED_REBUILD] = 1  # until the build succeeds: a GROW_PAIRS return retries it
                 for i in range(np.uint64(n)):
-                    ref_pos[i, 0] = pos[i, 0] + dt * (vel[i, 0] + half * force[i, 0] * inv_m)
-                    ref_pos[i, 1] = pos[i, 1] + dt * (vel[i, 1] + half * force[i, 1] * inv_m)
+                    ref_pos[i, 0] = _drifted(pos, vel, force, i, 0, dt, half, inv_m)
+                    ref_pos[i, 1] = _drifted(pos, vel, force, i, 1, dt, half, inv_m)
                 if not _build_list(ref_pos, cutoff, width, nbr_start, nbr_j, nbr_zeta, nbr_touch, scr_start,
                                    scr_j, scr_zeta, scr_touch, full_start, full_j, pair_i, counters, track):
                     return GROW_PAIRS, s, n_ev, n_sup
