@@ -130,7 +130,7 @@ def cmd_record(args) -> int:
 
     from pipeline import recording
     from pipeline.beds import bed_tasks
-    from pipeline.experiment import check_executor, experiment_of_manifest, run_experiment
+    from pipeline.experiment import check_executor, check_resumable, experiment_of_manifest, run_experiment
     from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
     from sim import Scene
 
@@ -160,6 +160,7 @@ def cmd_record(args) -> int:
         if manifest.get("status") == "complete" and all(bed["status"] == "complete" for bed in manifest["beds"]):
             print(f"arches record: {out} is complete: nothing to resume")
             return 0
+        check_resumable(bed_tasks(experiment, out), manifest)  # before any output: a refusal is the only line
     else:
         if args.preset and args.config:
             raise UsageError("give --preset or --config, not both")
@@ -195,12 +196,12 @@ def cmd_record(args) -> int:
     check_executor(args.executor, args.scheduler, reach=True)
     if not args.resume:
         recording.prepare(out, args.force)
-    say = (lambda *a, **k: None) if args.quiet else print
+    say = (lambda *a, **k: None) if args.quiet else print  # --quiet: no progress lines
     p = experiment.protocol
     # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.
     runs = len(bed_tasks(experiment, out)) - p.beds
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
-    say(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
+    print(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
         f"from seed {experiment.scene.seed}{runs_text}, {workers} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)
     try:
@@ -217,7 +218,7 @@ def cmd_record(args) -> int:
     failed = [o for o in outcomes if o.status != "complete"]
     for o in failed:
         print(f"arches: bed {o.bed}: {o.status}", file=sys.stderr)
-    say(f"wrote {out}; replay it with: arches replay {out}")
+    print(f"wrote {out}; replay it with: arches replay {out}")
     return 1 if failed else 0
 
 

@@ -31,12 +31,12 @@ def prepare_demo_folder(out: Path) -> None:
 
 
 def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
-    say = (lambda *a, **k: None) if quiet else print
+    say = (lambda *a, **k: None) if quiet else print  # progress lines; the first and the outputs always print
     experiment = load_preset("quick")
     prepare_demo_folder(out)
     workers = workers or os.cpu_count() or 1
     p = experiment.protocol
-    say(f"arches demo: the quick preset, {p.beds} beds of {experiment.scene.n_particles} disks: deposit, "
+    print(f"arches demo: the quick preset, {p.beds} beds of {experiment.scene.n_particles} disks: deposit, "
         f"Gamma up to {p.gamma_max} and back in steps of {p.delta_gamma}, then {p.constant_taps} taps at "
         f"each of {', '.join(map(str, p.constant_gammas))} ({workers} workers)", flush=True)
     t0 = time.perf_counter()
@@ -62,8 +62,8 @@ def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
     paths = write_tables(out, recording_tables(out))
     figures = make_report(out)
     rrd = write_rrd(out, out / f"{out.name}.rrd")["path"]
-    say(f"outputs: {out}/manifest.json, {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them),")
-    say(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())}),")
-    say(f"         {out}/figures/ ({len(figures) - 1} figures) and {figures[-1]},")
-    say(f"         {rrd} (Rerun recording: `rerun {rrd}`)")
+    print(f"outputs: {out}/manifest.json, {out}/bed-*.mcap (MCAP logs; `rerun mcap info` shows them),")
+    print(f"         {out}/tables/ ({', '.join(p.name for p in paths.values())}),")
+    print(f"         {out}/figures/ ({len(figures) - 1} figures) and {figures[-1]},")
+    print(f"         {rrd} (Rerun recording: `rerun {rrd}`)")
     return 0 if ok and not failed else 1

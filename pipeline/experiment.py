@@ -88,6 +88,15 @@ def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int], progre
     return parent.bed in finished or progress[parent.bed].last.get("taps_done", 0) > task.parent_tap
 
 
+def check_resumable(tasks: list[BedTask], manifest: dict) -> None:
+    """Refuse (LogError) a resume whose unfinished beds have logs that are not theirs, before any
+    bed runs: a refusal must not wait for the others to finish."""
+    complete = {b["bed"] for b in manifest.get("beds", []) if b.get("status") == "complete"}
+    for t in tasks:
+        if t.bed not in complete:
+            resumable_log(t)
+
+
 def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, executor: str = "local",
                    scheduler: str | None = None, resume: bool = False,
                    report: Callable[[str], None] = print, manifest_extra: dict | None = None) -> list[BedOutcome]:
@@ -103,10 +112,9 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
     manifest["status"] = "running"
     old = {}
     if resume:
-        old = {b["bed"]: b for b in recording.read_manifest(folder).get("beds", [])}
-        for t in tasks:  # before any bed runs: a refusal must not wait for the others to finish
-            if old.get(t.bed, {}).get("status") != "complete":
-                resumable_log(t)
+        previous = recording.read_manifest(folder)
+        check_resumable(tasks, previous)
+        old = {b["bed"]: b for b in previous.get("beds", [])}
     manifest["beds"] = [manifest_entry(t) for t in tasks]
     for entry in manifest["beds"]:
         if old.get(entry["bed"], {}).get("status") == "complete":

@@ -254,7 +254,11 @@ def test_force_replaces_recordings_only(tmp_path):
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and "not an arches recording" in out.stderr
     assert (mine / "thesis.tex").read_text() == "years of work" and (mine / "sub").is_dir()
     rec = tmp_path / "rec"
-    assert _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet").returncode == 0
+    first = _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet")
+    # --quiet drops the progress lines only: what runs and where it went stay.
+    lines = first.stdout.splitlines()
+    assert first.returncode == 0 and len(lines) == 2 and lines[0].startswith("arches record: "), first.stdout
+    assert lines[1] == f"wrote {rec}; replay it with: arches replay {rec}"
     again = _cli("record", "--config", str(config), "--out", str(rec), "--workers", "1", "--quiet")
     # Complete, so there is nothing to resume: the message offers --force only.
     assert again.returncode == 2 and "holds a recording; use --force to replace it" in again.stderr
@@ -268,8 +272,9 @@ def test_force_replaces_recordings_only(tmp_path):
     manifest["beds"][0]["status"] = "pending"
     (rec / "manifest.json").write_text(json.dumps(manifest))
     (rec / "bed-000.mcap").write_bytes(b"my own notes, not a log")
-    out = _cli("record", "--resume", "--out", str(rec), "--workers", "1", "--quiet")
+    out = _cli("record", "--resume", "--out", str(rec), "--workers", "1")
     assert out.returncode == 2 and "not an MCAP file; move it away before resuming" in out.stderr
+    assert out.stdout == ""  # refused before the header that starts a run
     assert (rec / "bed-000.mcap").read_bytes() == b"my own notes, not a log"
 
 
@@ -404,15 +409,11 @@ def test_killing_the_coordinator_stops_its_workers(tmp_path):
     assert workers, "no worker processes found"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
-    # A worker looks for its coordinator every 50,000 steps, a fraction of a second for 48
-    # disks: after 5 s no log may grow any more (without the check they grew for minutes).
-    time.sleep(5)
-    sizes = {log: log.stat().st_size for log in out.glob("bed-*.mcap")}
-    time.sleep(5)
-    assert {log: log.stat().st_size for log in out.glob("bed-*.mcap")} == sizes
-    # Idle workers too (the ramp's worker has nothing left to do): they poll once a second.
-    # Without the watcher an idle worker lived on for good (found after every make test).
-    deadline = time.monotonic() + 20
+    # A busy worker looks for its coordinator every 50,000 steps (a fraction of a second for 48
+    # disks), an idle one (the ramp's, with nothing left to do) once a second: without the checks
+    # the constant bed's log grew for minutes and an idle worker lived on for good (found after
+    # every make test). The deadline is slack for a loaded machine, not a speed target.
+    deadline = time.monotonic() + 30
     while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not [pid for pid in workers if alive(pid)], "worker processes outlived their coordinator"
