@@ -211,6 +211,10 @@ class Experiment:
         if scene.gravity <= 0.0:
             raise ConfigError(f"scene.gravity = {scene.gravity:g}: an experiment needs weight, without it no "
                               "deposit or tap ever settles (each would run to max_tap_steps)")
+        if scene.tilt_degrees != 0.0:
+            raise ConfigError(f"scene.tilt_degrees = {scene.tilt_degrees:g}: an experiment's supports, arches and "
+                              "phi band are measured along the box's vertical, not along gravity, so a tilted bed's "
+                              "would mean nothing (tilt is for single-scene tests of rolling and sliding)")
         # At its fastest the base moves Gamma / omega per unit time; a step that moves it by
         # max_overlap or more drives any disk it meets beyond the overlap limit at once, so the
         # run would stop in its first tap with an overlap error.

@@ -5,6 +5,11 @@ t = (-n_y, n_x), the force on i is F_n n + F_t t and the torque on i (and on its
 -R F_t. The normal force is not clipped at zero: the restitution coefficient the paper quotes
 (e_n = 0.058) is that of the unclipped linear spring-dashpot.
 
+Eq. (3) as printed caps with sign(zeta), F_t = -min(mu |F_n|, |F_s|) sign(zeta); below the cap
+that would turn the dashpot's share of F_s against zeta whenever the dashpot outweighs the
+spring, so F_t = F_s below the cap and the cap takes the sign of F_s (the usual Cundall-Strack
+form, LAMMPS's too; DESIGN.md: "F_s ... capped at mu |F_n|").
+
 At the Coulomb cap the tangential spring is rescaled so that the spring alone sits on the
 cap, zeta = -F_t / k_s (the paper leaves this open; it is the usual Cundall-Strack choice and
 lets a sliding contact stick again as soon as the drive reverses).

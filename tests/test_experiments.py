@@ -167,6 +167,8 @@ def test_bad_protocol_is_one_clear_line(tmp_path, protocol, message):
     ("[protocol]\ngamma_max = 2100.0\ndelta_gamma = 100.0\nconstant_gammas = []", "(Gamma below 2e+03"),
     # Without weight a deposit never settles: each bed ran max_tap_steps and said "NOT settled".
     ("[scene]\ngravity = 0.0", "scene.gravity = 0: an experiment needs weight"),
+    # Supports are read along the box's vertical: under tilted gravity they meant nothing.
+    ("[scene]\ntilt_degrees = 30.0", "scene.tilt_degrees = 30: an experiment's supports"),
 ])
 def test_experiments_the_run_could_not_carry_out_are_refused_up_front(tmp_path, text, message):
     path = tmp_path / "x.toml"
