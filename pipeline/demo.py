@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import os
-import shutil
+import re
 import time
 from pathlib import Path
 
@@ -14,8 +14,15 @@ from pipeline.replay import replay_log
 MADE_BY = "arches demo"
 
 
+# What a demo writes into its folder (a kill may leave the .tmp and the resume and progress
+# files); anything else there is the user's.
+_OWN = re.compile(r"(manifest\.json|bed-\d{3}\.(mcap|progress\.jsonl|resume\.mcap)|report\.md|[^/]+\.rrd"
+                  r"|tables/\w+\.parquet|figures/fig\w+\.png)(\.tmp)?|tables|figures")
+
+
 def prepare_demo_folder(out: Path) -> None:
-    """Replace an earlier demo's folder, never anything else."""
+    """Remove an earlier demo's outputs, never anything else: a folder that holds anything the
+    demo did not write is refused, as a recording without --force is."""
     if out.exists() and not out.is_dir():
         raise recording.RecordingError(f"{out} exists and is not a folder; pass another --out")
     if out.exists() and any(out.iterdir()):
@@ -26,7 +33,13 @@ def prepare_demo_folder(out: Path) -> None:
         if made_by != MADE_BY:
             raise recording.RecordingError(f"{out} exists and was not written by arches demo; "
                                            "move it away or choose another --out")
-        shutil.rmtree(out)
+        entries = sorted(out.rglob("*"))
+        foreign = [e for e in entries if e.is_symlink() or not _OWN.fullmatch(e.relative_to(out).as_posix())]
+        if foreign:
+            raise recording.RecordingError(f"{out} holds {foreign[0].relative_to(out)}, which arches demo did not "
+                                           "write: move it away or choose another --out")
+        for entry in reversed(entries):  # files before the folders that hold them
+            entry.rmdir() if entry.is_dir() else entry.unlink()
     out.mkdir(parents=True, exist_ok=True)
 
 
