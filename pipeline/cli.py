@@ -20,6 +20,23 @@ REFUSALS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT, 
             errno.EISDIR, errno.EEXIST, errno.ENAMETOOLONG, errno.ENOENT}
 
 
+# Refusals that come without a path: a full disk met by a write, and a closed stdout (`| head`).
+UNNAMED = {errno.ENOSPC, errno.EDQUOT, errno.EPIPE}
+
+
+def _os_error(exc: OSError) -> str:
+    """One line for a refusal of the file system; after a broken pipe stdout is let go quietly."""
+    if exc.errno == errno.EPIPE:
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # else Python's exit flush fails again
+        return "the output was closed before the end (broken pipe)"
+    if exc.filename is None:
+        return exc.strerror or str(exc)
+    where = exc.filename if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
+    return f"{where}: {exc.strerror}"
+
+
 class UsageError(Exception):
     """A command line that cannot be run as given."""
 
@@ -208,10 +225,12 @@ def cmd_record(args) -> int:
         outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor,
                                   scheduler=args.scheduler, resume=args.resume,
                                   report=lambda line: say(line, flush=True))
-    except KeyboardInterrupt as exc:
+    except (KeyboardInterrupt, OSError) as exc:
+        if isinstance(exc, OSError) and exc.errno not in REFUSALS | UNNAMED:
+            raise
         caveat = ("; beds already running on the Dask cluster go on until their tap limit: wait for "
                   "them or restart its workers first") if args.executor == "dask" else ""
-        how, status = _stopped(exc)
+        how, status = _stopped(exc) if isinstance(exc, KeyboardInterrupt) else (f"error: {_os_error(exc)}", 1)
         print(f"arches: {how}; every completed tap is kept: continue with "
               f"arches record --resume --out {shlex.quote(str(out))}{caveat}", file=sys.stderr)
         return status
@@ -492,10 +511,9 @@ def _run(argv: list[str] | None) -> int:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        if exc.filename is None or exc.errno not in REFUSALS:
+        if not (exc.errno in UNNAMED or exc.errno in REFUSALS and exc.filename is not None):
             raise  # not a path the user gave being refused: a bug, whose traceback is wanted
-        where = exc.filename if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
-        print(f"arches: error: {where}: {exc.strerror}", file=sys.stderr)
+        print(f"arches: error: {_os_error(exc)}", file=sys.stderr)
         return 1
     except MemoryError:
         print("arches: error: out of memory (a smaller scene or fewer workers?)", file=sys.stderr)

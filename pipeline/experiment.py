@@ -180,7 +180,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
                     running.pop(future)
                     finish(future.result())
                 poll()
-        except KeyboardInterrupt:
+        except BaseException:  # Ctrl-C, and a failure (a full disk): the other beds stop too
             interrupted = True
             raise
         finally:
@@ -270,7 +270,7 @@ class _DaskPool:
 
 
 def _close(pool, wait: bool = True) -> None:
-    """Shut the pool down; without wait (Ctrl-C) end the local workers now: their logs are cut
+    """Shut the pool down; without wait (Ctrl-C, a failure) end the local workers now: their logs are cut
     at tap boundaries, like those of a killed run, and a resume continues them."""
     if not wait and isinstance(pool, ProcessPoolExecutor):
         processes = list((getattr(pool, "_processes", None) or {}).values())

@@ -7,6 +7,8 @@ any, else the lowest and the highest Gamma of the reversible branch.
 """
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -122,22 +124,41 @@ def _beds_text(runs: pd.DataFrame, n: int) -> str:
 
 
 def make_report(folder: Path, force: bool = False) -> list[Path]:
-    """Write folder/figures/ and folder/report.md; existing ones are replaced only with force."""
+    """Write folder/figures/ and folder/report.md; existing ones are replaced only with force.
+    Drawn into figures.tmp first: a failure (a full disk, Ctrl-C) leaves the old ones or none,
+    never half a set that a second report would refuse to replace without --force."""
+    folder = Path(folder)
+    for made in (folder / "report.md", folder / "figures"):
+        if made.exists() and not force:
+            raise ReportError(f"{made} exists; use --force to replace report.md and figures/")
+    stage, text = folder / "figures.tmp", folder / "report.md.tmp"
+    shutil.rmtree(stage, ignore_errors=True)  # left by a report that was killed
+    stage.mkdir()
+    try:
+        names, lines = _draw(folder, stage)
+        text.write_text("\n".join(lines) + "\n")
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        text.unlink(missing_ok=True)
+        raise
+    if (folder / "figures").exists():
+        shutil.rmtree(folder / "figures")
+    stage.rename(folder / "figures")
+    os.replace(text, folder / "report.md")
+    return [folder / "figures" / name for name in names] + [folder / "report.md"]
+
+
+def _draw(folder: Path, out: Path) -> tuple[list[str], list[str]]:
+    """The figures, drawn into out, and the lines of report.md."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    folder = Path(folder)
-    for made in (folder / "report.md", folder / "figures"):
-        if made.exists() and not force:
-            raise ReportError(f"{made} exists; use --force to replace report.md and figures/")
     t = _load(folder)
     taps, arches, particles, runs = t["taps"], t["arches"], t["particles"], t["runs"]
     n = int(runs["n_particles"].iloc[0])
     width = float(runs["box_width"].iloc[0])
-    out = folder / "figures"
-    out.mkdir(exist_ok=True)
     rev, rev_label = _reversible(taps), _reversible_label(taps)
     gammas = _two_gammas(taps)
     starts = int((taps["phase"] == "start").sum())
@@ -277,5 +298,4 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
                      f"z_support {at['z_support'].mean():.3f}, arches per disk {at['arches_per_disk'].mean():.4f}")
     lines.append("")
     lines += [f"![{p.stem}](figures/{p.name})" for p in paths]
-    (folder / "report.md").write_text("\n".join(lines) + "\n")
-    return paths + [folder / "report.md"]
+    return [path.name for path in paths], lines

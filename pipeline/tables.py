@@ -173,14 +173,22 @@ def tables_folder(path: Path) -> Path:
 
 
 def write_tables(folder: Path, tables: dict[str, pa.Table]) -> dict[str, Path]:
-    """Write each table to folder/tables/NAME.parquet, replacing (never adding to) old ones."""
+    """Write each table to folder/tables/NAME.parquet, replacing (never adding to) old ones: all
+    are written first, so that a failure (a full disk) leaves the old set, not a mix."""
     out = tables_folder(folder)
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    for name, table in tables.items():
-        path = out / f"{name}.parquet"
-        tmp = path.with_suffix(".parquet.tmp")
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-        paths[name] = path
+    paths = {name: out / f"{name}.parquet" for name in tables}
+    tmps = {name: path.with_suffix(".parquet.tmp") for name, path in paths.items()}
+    try:
+        for name, table in tables.items():
+            pq.write_table(table, tmps[name])
+    except BaseException:
+        for tmp in tmps.values():
+            tmp.unlink(missing_ok=True)
+        if made:
+            out.rmdir()
+        raise
+    for name, path in paths.items():
+        os.replace(tmps[name], path)
     return paths

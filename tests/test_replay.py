@@ -246,3 +246,18 @@ def test_a_digest_mismatch_says_that_no_tables_were_written(tmp_path, monkeypatc
     assert "DIGEST MISMATCH" in out and "1 digest differs" in out
     assert err.count("\n") == 1 and "no tables written" in err
     assert not (folder / "tables").exists()
+
+
+def test_a_closed_output_is_one_line_not_a_traceback():
+    # `arches replay ... | head -1`: the reader has gone when replay writes; once, a traceback.
+    # The read end is closed before the start, so that the first write already meets it.
+    import os
+
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        out = subprocess.run([sys.executable, "-m", "pipeline.cli", "replay", "--no-tables", str(DATA / "small-64")],
+                             stdout=write, stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(write)
+    assert out.returncode == 1 and out.stderr == "arches: error: the output was closed before the end (broken pipe)\n"

@@ -104,3 +104,31 @@ def test_the_reports_means_and_standard_errors_by_hand():
     g = _by_gamma(taps, "phi")
     assert g.loc[1.0, "mean"] == 2.0 and g.loc[1.0, "err"] == pytest.approx(1 / math.sqrt(3))
     assert g.loc[2.0, "mean"] == 5.0 and g.loc[2.0, "err"] == 0.0  # one configuration: no spread to show
+
+
+def test_a_report_that_fails_leaves_no_half_set(tmp_path, monkeypatch):
+    # Once, a report stopped by a full disk (or Ctrl-C) left figures/ half written and no
+    # report.md, and the next report was refused without --force.
+    import matplotlib.figure
+
+    from pipeline.report import make_report
+    from pipeline.tables import recording_tables, write_tables
+
+    folder = tmp_path / "small-64"
+    shutil.copytree(DATA, folder)
+    write_tables(folder, recording_tables(folder))
+    real, calls = matplotlib.figure.Figure.savefig, []
+
+    def full_disk_on_the_third(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full_disk_on_the_third)
+    with pytest.raises(OSError, match="No space"):
+        make_report(folder)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(p.name for p in DATA.iterdir()) + ["tables"]
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real)
+    paths = make_report(folder)  # no --force needed: nothing was left
+    assert [p.name for p in paths] == [*FIGURES, "report.md"] and all(p.exists() for p in paths)

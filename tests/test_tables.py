@@ -57,6 +57,31 @@ def test_readable_by_pandas_and_datasets_and_rerun_replaces(written):
     assert len(pd.read_parquet(paths["taps"])) == 4  # replaced, not appended
 
 
+def test_a_write_that_fails_keeps_the_old_set_whole(tmp_path, monkeypatch):
+    # Once, a full disk met by the third table left two new tables beside three old ones.
+    tables = T.recording_tables(DATA)
+    old = T.write_tables(tmp_path / "rec", tables)
+    before = {name: path.read_bytes() for name, path in old.items()}
+    real, calls = T.pq.write_table, []
+
+    def full_on_the_third(table, where, **kwargs):
+        calls.append(where)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(table, where, **kwargs)
+
+    monkeypatch.setattr(T.pq, "write_table", full_on_the_third)
+    renamed = {name: pa.table({"other": [1]}) for name in tables}
+    with pytest.raises(OSError, match="No space"):
+        T.write_tables(tmp_path / "rec", renamed)
+    assert {name: path.read_bytes() for name, path in old.items()} == before
+    assert sorted(p.name for p in (tmp_path / "rec" / "tables").iterdir()) == sorted(p.name for p in old.values())
+    calls.clear()
+    with pytest.raises(OSError, match="No space"):  # a first write: no tables/ folder is left either
+        T.write_tables(tmp_path / "new", renamed)
+    assert not (tmp_path / "new" / "tables").exists()
+
+
 def test_duckdb_reads_the_tables(written):
     duckdb = pytest.importorskip("duckdb")
     folder, _ = written
