@@ -216,10 +216,11 @@ def cmd_record(args) -> int:
     say = (lambda *a, **k: None) if args.quiet else print  # --quiet: no progress lines
     p = experiment.protocol
     # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.
-    runs = len(bed_tasks(experiment, out)) - p.beds
+    logs = len(bed_tasks(experiment, out))
+    runs = logs - p.beds  # and run_experiment runs one process per log at most
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
     print(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
-        f"from seed {experiment.scene.seed}{runs_text}, {workers} worker(s) ({args.executor}) -> {out}"
+        f"from seed {experiment.scene.seed}{runs_text}, {min(workers, logs)} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)
     try:
         outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor,

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from pipeline import recording
+from pipeline.beds import bed_tasks
 from pipeline.experiment import run_experiment
 from pipeline.protocols import load_preset
 from pipeline.replay import replay_log
@@ -48,10 +49,11 @@ def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
     experiment = load_preset("quick")
     prepare_demo_folder(out)
     workers = workers or os.cpu_count() or 1
+    processes = min(workers, len(bed_tasks(experiment, out)))  # run_experiment runs one per bed at most
     p = experiment.protocol
     print(f"arches demo: the quick preset, {p.beds} beds of {experiment.scene.n_particles} disks: deposit, "
         f"Gamma up to {p.gamma_max} and back in steps of {p.delta_gamma}, then {p.constant_taps} taps at "
-        f"each of {', '.join(map(str, p.constant_gammas))} ({workers} workers)", flush=True)
+        f"each of {', '.join(map(str, p.constant_gammas))} ({processes} workers)", flush=True)
     t0 = time.perf_counter()
     outcomes = run_experiment(experiment, out, workers=workers, report=lambda line: say(line, flush=True),
                               manifest_extra={"made_by": MADE_BY})

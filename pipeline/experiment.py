@@ -162,7 +162,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
         for task in _order(todo):
             finish(run_bed(task, on_tap=lambda entry: poll()))
     else:
-        pool = _pool(executor, workers, scheduler)
+        pool = _pool(executor, min(workers, max(len(todo), 1)), scheduler)  # a process per bed at most
         interrupted = False
         try:
             pending, running = list(todo), {}
@@ -245,6 +245,9 @@ def _dask_client(scheduler: str):
         return Client(scheduler)
     except OSError as exc:  # dask's connection timeout
         raise ExperimentError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    except (ValueError, TypeError) as exc:  # an address dask cannot parse ("host" without a port)
+        raise ExperimentError(f"--scheduler {scheduler!r} is not an address dask takes (tcp://host:8786): "
+                              f"{exc}") from None
 
 
 def _pool(executor: str, workers: int, scheduler: str | None):

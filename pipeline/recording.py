@@ -26,6 +26,8 @@ def prepare(out: Path, force: bool) -> None:
     is a recording: --force must never delete a folder of the user's that merely has that name."""
     if out.exists() and not out.is_dir():
         raise RecordingError(f"{out} exists and is not a folder")
+    if out.is_symlink() and force:  # replacing would mean deleting what it points to, or the link alone
+        raise RecordingError(f"{out} is a symbolic link: give the folder it points to ({out.resolve()}) with --force")
     if out.is_dir() and any(out.iterdir()):
         if not (out / MANIFEST).exists():
             raise RecordingError(f"{out} holds files that are not an arches recording; "

@@ -217,8 +217,23 @@ def test_an_unreachable_dask_scheduler_changes_nothing(tmp_path):
                    "--out", str(target), "--force", env=env)
         assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
         assert "cannot reach the Dask scheduler at tcp://127.0.0.1:1" in out.stderr, out.stderr
+    # An address dask cannot parse was a ValueError traceback.
+    for address in ("garbage", "tcp://localhost:abc"):
+        out = _cli("record", "--taps", "1", "--executor", "dask", "--scheduler", address, "--out", str(rec), "--force")
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert f"--scheduler {address!r} is not an address dask takes" in out.stderr, out.stderr
     assert {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()} == before
     assert not (tmp_path / "new").exists()
+    # --force through a symbolic link: rmtree refuses a link, with a traceback; now one line.
+    link = tmp_path / "link"
+    link.symlink_to(rec)
+    out = _cli("record", "--taps", "1", "--config", str(config), "--out", str(link), "--force", "--quiet")
+    assert out.returncode == 2 and "is a symbolic link: give the folder it points to" in out.stderr, out.stderr
+    assert {p.name: p.read_bytes() for p in rec.iterdir() if p.is_file()} == before
+    # More workers than beds: one process per bed (a trillion was an OverflowError in the pool).
+    out = _cli("record", "--taps", "1", "--config", str(config), "--out", str(tmp_path / "many"),
+               "--workers", "1000000000000")
+    assert out.returncode == 0 and "1 worker(s)" in out.stdout, out.stderr
 
 
 def test_taps_flag_keeps_how_the_config_runs_each_tap(tmp_path):
