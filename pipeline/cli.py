@@ -147,6 +147,7 @@ def cmd_record(args) -> int:
 
     from pipeline import recording
     from pipeline.beds import bed_tasks
+    from pipeline.protocols import branch_tap
     from pipeline.experiment import check_executor, check_resumable, experiment_of_manifest, run_experiment
     from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
     from sim import Scene
@@ -219,6 +220,9 @@ def cmd_record(args) -> int:
     logs = len(bed_tasks(experiment, out))
     runs = logs - p.beds  # and run_experiment runs one process per log at most
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
+    if runs:  # a run taps at the Gamma of the ramp's configuration it starts from (pipeline.beds)
+        moved = [f"{g:g} -> {branch_tap(p, g).gamma:.4g}" for g in p.constant_gammas if branch_tap(p, g).gamma != g]
+        runs_text += f", at the ramp's Gamma nearest each asked ({', '.join(moved)})" if moved else ""
     print(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
         f"from seed {experiment.scene.seed}{runs_text}, {min(workers, logs)} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)

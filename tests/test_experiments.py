@@ -115,6 +115,13 @@ def test_presets_load_and_schedules_match_the_paper():
     assert len(schedule) == 1 + 478 + 477  # one cycle, about 960 taps
     assert schedule[478].gamma == pytest.approx(6.4052) and schedule[-1].gamma == pytest.approx(0.0134)
     assert paper.constant_gammas == (0.71, 4.99) and paper.constant_taps == 1000
+    # The constant runs tap at the Gamma of the ramp's configuration they start from: the
+    # paper's 0.71 and 4.99 are its ramp's 53 and 372 x 0.0134, rounded.
+    from pipeline.beds import bed_tasks
+
+    runs = [t for t in bed_tasks(load_preset("paper"), Path("rec")) if t.kind == "constant"]
+    assert [{s.gamma for s in t.schedule} for t in runs] == [{53 * 0.0134}, {372 * 0.0134}]
+    assert [schedule[t.parent_tap].gamma for t in runs] == [53 * 0.0134, 372 * 0.0134]
     for name in ("quick", "figures"):
         assert load_preset(name).protocol.kind == "annealing"
 
