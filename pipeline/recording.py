@@ -96,6 +96,9 @@ def manifest_of(folder: Path) -> dict:
         raise RecordingError(f"{path} is not an arches manifest (not a JSON object)")
     if manifest.get("format") != FORMAT:
         raise RecordingError(f"{path} is not an arches manifest (its format is not {FORMAT!r})")
+    if manifest.get("version", 1) != 1:  # older manifests had none
+        raise RecordingError(f"{path} is version {manifest['version']!r} of the manifest; this arches reads "
+                             "version 1 (a newer arches wrote it?)")
     return manifest
 
 
@@ -124,6 +127,12 @@ def _check_beds(path: Path, beds) -> None:
                 raise RecordingError(f"{path}: beds[{k}] has no {key!r}")
             if not valid(bed[key]):
                 raise RecordingError(f"{path}: beds[{k}].{key} must be {what}, got {bed[key]!r:.60}")
+        # As written (experiment.manifest_entry): bed k is beds[k] and has its own log. A bed
+        # listed twice was replayed twice, every row of its tables doubled.
+        if bed["bed"] != k:
+            raise RecordingError(f"{path}: beds[{k}] is bed {bed['bed']}: the beds are listed in order from 0")
+        if bed["log"] in (b["log"] for b in beds[:k]):
+            raise RecordingError(f"{path}: beds[{k}] names the log {bed['log']} of an earlier bed")
 
 
 def unfinished(path: Path) -> str | None:

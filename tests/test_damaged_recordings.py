@@ -64,7 +64,12 @@ def _unfinished(manifest):
 
 GARBAGE = [("x", "beds must be a list"), ([1], "beds[0] must be a JSON object"), ([{"bed": 0}], "beds[0] has no 'log'"),
            ([{"log": 5}], "beds[0] has no 'bed'"), (None, "beds must be a list"),
-           ([{"bed": 0, "log": "../bed-000.mcap", "status": "complete", "taps": 3}], "beds[0].log must be a file name")]
+           ([{"bed": 0, "log": "../bed-000.mcap", "status": "complete", "taps": 3}], "beds[0].log must be a file name"),
+           # A bed listed twice was replayed twice (every row doubled); bed numbers out of order.
+           ([{"bed": 0, "log": "bed-000.mcap", "status": "complete", "taps": 3}] * 2, "beds[1] is bed 0"),
+           ([{"bed": 0, "log": "bed-000.mcap", "status": "complete", "taps": 3},
+             {"bed": 1, "log": "bed-000.mcap", "status": "complete", "taps": 3}], "names the log bed-000.mcap of an earlier"),
+           ([{"bed": 1, "log": "bed-001.mcap", "status": "complete", "taps": 3}], "beds[0] is bed 1")]
 
 
 @pytest.mark.parametrize("beds, message", GARBAGE)
@@ -74,6 +79,11 @@ def test_a_garbage_manifest_is_refused_by_every_reader(rec, beds, message):
         with pytest.raises(recording.RecordingError, match=re.escape(message)) as info:
             read(rec)
         assert str(rec / "manifest.json") in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_manifest_of_another_version_is_refused(rec):
+    _edit_manifest(rec, lambda m: m.update(version=99))
+    _refused(_cli("replay", str(rec)), "manifest.json is version 99 of the manifest; this arches reads version 1")
 
 
 def test_a_garbage_manifest_is_one_line_on_the_command_line(rec):
