@@ -415,14 +415,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--quiet", action="store_true", help="no progress lines")
     demo.set_defaults(func=cmd_demo)
     dep = sub.add_parser("deposit", help="deposit one bed (no log) and print what it measured")
-    dep.add_argument("--config", help="scene or experiment TOML file, whose [scene] is used "
+    dep.add_argument("--config", type=_path, help="scene or experiment TOML file, whose [scene] is used "
                      "(default: the paper's reference scene)")
     dep.add_argument("--seed", type=_seed, help="random seed (overrides the scene's)")
     dep.add_argument("--quiet", action="store_true", help="no progress lines")
     dep.set_defaults(func=cmd_deposit)
     record = sub.add_parser("record", help="run an experiment (deposit, taps, annealing), logging every event")
     record.add_argument("--preset", help="quick, figures, paper or fast (see README)")
-    record.add_argument("--config", help="experiment TOML: [scene] and [protocol] tables")
+    record.add_argument("--config", type=_path, help="experiment TOML: [scene] and [protocol] tables")
     record.add_argument("--out", type=_path, help="recording folder (default: recordings/NAME)")
     record.add_argument("--seed", type=_seed, help="seed of the first bed (overrides the scene's)")
     record.add_argument("--taps", type=int, help="instead of the protocol's taps: the deposit, then this many "

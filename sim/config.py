@@ -9,11 +9,18 @@ from pathlib import Path
 from sim.errors import ConfigError
 
 
+MAX_TOML_BYTES = 1_000_000  # a configuration is a few hundred bytes
+
+
 def read_toml(path: str | Path) -> dict:
     """The TOML file at path as a dict; a file that cannot be read or parsed is a ConfigError."""
     path = Path(path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        with open(path, "rb") as f:
+            data = f.read(MAX_TOML_BYTES + 1)  # not the whole of /dev/zero
+        if len(data) > MAX_TOML_BYTES:
+            raise ConfigError(f"{path} is longer than {MAX_TOML_BYTES:,} bytes: not a configuration file")
+        text = data.decode("utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
     except UnicodeDecodeError as exc:

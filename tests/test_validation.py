@@ -105,6 +105,10 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
                            (("bench", "--compare", str(tmp_path)), "is not an arches checkout"),
                            # An empty --out meant the default folder, silently.
                            (("record", "--taps", "1", "--out", ""), "argument --out: must not be empty"),
+                           # An empty --config ran the paper's 512-disk deposit; /dev/zero was read until
+                           # memory ran out.
+                           (("record", "--config", ""), "argument --config: must not be empty"),
+                           (("deposit", "--config", "/dev/zero"), "/dev/zero is longer than 1,000,000 bytes"),
                            (("view", str(tmp_path), "--out", str(tmp_path / "x.txt")), "a Rerun recording's name ends in .rrd"),
                            (("report", str(tmp_path)), "is not a recording (no manifest.json)")]:
         out = _arches(*args)
