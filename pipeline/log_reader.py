@@ -176,6 +176,18 @@ class LogReader:
             raise LogError(f"{self.path}: a {topic} message does not decode ({exc})") from None
         if topic == S.RUN:
             self._check_run(value)
+        if topic in S.JSON_SCHEMAS:  # what replay and view take from them (a /taps gamma of "x" was a traceback)
+            problem = S.schema_problem(value, S.JSON_SCHEMAS[topic][1])
+            if problem:
+                raise LogError(f"{self.path}: a {topic} message does not follow its schema: {problem}")
+        if topic == S.FRAMES:
+            n = self.run["scene"]["n_particles"]
+            sizes = {name: len(value[name]) for name in ("x", "y", "angle", "vx", "vy", "omega")}
+            if set(sizes.values()) != {n}:
+                low, high = min(sizes.values()), max(sizes.values())
+                held = f"{low}" if low == high else f"{low} to {high}"
+                raise LogError(f"{self.path}: a frame of tap {value['tap']} holds {held} values per array "
+                               f"for the scene's {n} disks")
         return value
 
     def _check_run(self, run) -> None:

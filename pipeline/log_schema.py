@@ -71,7 +71,7 @@ RUN_SCHEMA = {
         "protocol": {"type": "object"},
         "seed": {"type": "integer"},
         "bed": {"type": "integer"},
-        "kind": {"enum": ["annealing", "deposit", "constant"]},
+        "kind": {"enum": ["annealing", "deposit", "taps", "constant"]},
         "schedule": {"type": "integer"},  # saved configurations the bed is to reach, tap 0 included
         "start": {"type": "object", "required": ["log", "tap"],  # a constant run's parent and tap
                   "properties": {"log": {"type": "string"}, "tap": {"type": "integer"}}},
@@ -103,6 +103,34 @@ TAP_SCHEMA = {
     },
 }
 JSON_SCHEMAS = {RUN: ("arches.Run", RUN_SCHEMA), TAPS: ("arches.Tap", TAP_SCHEMA)}
+
+_JSON_TYPES = {"object": dict, "integer": int, "number": (int, float), "string": str}
+
+
+def schema_problem(value, schema: dict, where: str = "", strict: bool = False) -> str | None:
+    """Where value breaks the part of JSON Schema that these schemas use (type, const, enum,
+    required, properties), or None; strict also refuses a key the schema does not declare (the
+    writer's test: a reader stays open to fields a later version adds)."""
+    if "type" in schema and (isinstance(value, bool) or not isinstance(value, _JSON_TYPES[schema["type"]])):
+        return f"{where or 'the message'} must be of type {schema['type']}, got {value!r:.40}"
+    if "const" in schema and value != schema["const"]:
+        return f"{where or 'the message'} must be {schema['const']!r}, got {value!r:.40}"
+    if "enum" in schema and value not in schema["enum"]:
+        return f"{where or 'the message'} must be one of {', '.join(map(repr, schema['enum']))}, got {value!r:.40}"
+    if "properties" in schema:
+        missing = sorted(set(schema.get("required", ())) - set(value))
+        if missing:
+            return f"{where or 'the message'} has no {missing[0]!r}"
+        extra = sorted(set(value) - set(schema["properties"]))
+        if strict and extra:
+            return f"{where or 'the message'} has {extra[0]!r}, which its schema does not declare"
+        for key, item in value.items():
+            if key in schema["properties"]:
+                problem = schema_problem(item, schema["properties"][key], f"{where}.{key}".lstrip("."), strict)
+                if problem:
+                    return problem
+    return None
+
 
 UNITS = {"length": "d (disk diameter)", "mass": "m (disk mass)", "time": "sqrt(d/g)",
          "log_time": "ns of simulation time, one time unit counted as one second"}

@@ -228,3 +228,37 @@ def test_a_garbage_footer_is_one_line_and_a_crash_cut_is_cut_short(rec, tmp_path
     crashed.write_bytes(whole[:len(whole) * 2 // 3] + bytes(5000))
     result = replay_log(crashed)
     assert result.truncated and 0 < len(result.taps) < 3
+
+
+def _rewritten(source: Path, path: Path, topic: str, edit) -> None:
+    """The log source copied message by message, with edit applied to the first JSON message of topic:
+    a log whose every CRC holds and whose content is wrong."""
+    from pipeline import log_schema as S
+    from pipeline.log_reader import LogReader
+    from pipeline.log_writer import LogWriter
+
+    writer, done = LogWriter(path, None), False
+    for t, ns, data in LogReader(source).raw_messages():
+        if t == topic and not done:
+            value = json.loads(data)
+            edit(value)
+            data, done = S.encode_json(value), True
+        writer.copy(t, ns, data)
+    writer.close()
+
+
+@pytest.mark.parametrize("topic, edit, message", [
+    # Each was a traceback in replay or view (a format code meeting a string, a frame indexed
+    # past its end).
+    ("/taps", lambda v: v.update(gamma="x"), "a /taps message does not follow its schema: gamma must be of type number"),
+    ("/taps", lambda v: v.pop("tap"), "a /taps message does not follow its schema: the message has no 'tap'"),
+    ("/run", lambda v: v["scene"].update(n_particles=17), "a frame of tap 0 holds 16 values per array for the "
+                                                          "scene's 17 disks"),
+])
+def test_a_log_whose_content_breaks_the_format_is_one_line(tmp_path, recorded, topic, edit, message):
+    path = tmp_path / "edited.mcap"
+    _rewritten(recorded[2] / "bed-000.mcap", path, topic, edit)
+    with pytest.raises(LogError, match=re.escape(message)):
+        replay_log(path)
+    for command in (["replay", "--no-tables", str(path)], ["view", str(path), "--out", str(tmp_path / "v.rrd")]):
+        _refused(_cli(*command), message)

@@ -85,28 +85,9 @@ def test_annealing_branches_and_digests(tmp_path):
     for log in ("bed-000.mcap", "bed-001.mcap"):
         for topic, _, value in LogReader(tmp_path / log).messages():
             if topic in S.JSON_SCHEMAS:
-                _conforms(value, S.JSON_SCHEMAS[topic][1], f"{log} {topic}")
+                assert S.schema_problem(value, S.JSON_SCHEMAS[topic][1], strict=True) is None, (log, topic)
                 seen.add(topic)
     assert seen == set(S.JSON_SCHEMAS)
-
-
-_JSON_TYPES = {"object": dict, "integer": int, "number": (int, float), "string": str}
-
-
-def _conforms(value, schema: dict, where: str) -> None:
-    """The part of JSON Schema that arches' schemas use (type, const, enum, required,
-    properties), with every key of an object declared."""
-    if "type" in schema:
-        assert isinstance(value, _JSON_TYPES[schema["type"]]) and not isinstance(value, bool), (where, value)
-    if "const" in schema:
-        assert value == schema["const"], (where, value)
-    if "enum" in schema:
-        assert value in schema["enum"], (where, value)
-    if "properties" in schema:
-        assert set(schema.get("required", ())) <= set(value), (where, sorted(value))
-        assert set(value) <= set(schema["properties"]), (where, sorted(set(value) - set(schema["properties"])))
-        for key, item in value.items():
-            _conforms(item, schema["properties"][key], f"{where}.{key}")
 
 
 def test_presets_load_and_schedules_match_the_paper():

@@ -226,6 +226,7 @@ def test_cli_record_and_replay(tmp_path):
 def test_a_digest_mismatch_says_that_no_tables_were_written(tmp_path, monkeypatch, capsys):
     # In-process, with one saved configuration's digest made wrong as the replay reports it.
     import pipeline.replay
+    import pipeline.tables  # imported first: imported under the patch, it kept the spoiled replay_log for good
     from pipeline import cli
 
     real = pipeline.replay.replay_log
