@@ -317,6 +317,8 @@ def cmd_static(args) -> int:
     out = Path(args.out) if args.out else path.with_name(path.stem + "-static")
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out} exists and is not a folder; --out names the folder for tables/")
+    if (out / "manifest.json").exists():  # its tables are replay's: two of five replaced made a set no reader can use
+        raise UsageError(f"{out} is a recording, whose tables replay writes: give static a folder of its own")
     if (out / "tables").exists() and not args.force:
         raise UsageError(f"{out / 'tables'} exists; use --force to replace it")
     paths = analyse(path, args.box_width, args.tolerance, args.diameter, args.seed, out, args.criterion)

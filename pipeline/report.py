@@ -13,8 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from pipeline import recording
+from pipeline.tables import SCHEMAS
 from tracker.span_model import span_density
 
 FIGURES = ("fig2_snapshots.png", "fig3_z_phi.png", "fig4_arches_per_disk.png", "fig5_arch_sizes.png",
@@ -32,6 +35,18 @@ COLUMNS = {"taps": ("run", "bed", "tap", "phase", "branch", "gamma", "phi", "z",
            "runs": ("n_particles", "box_width")}
 
 
+def _kind(t: pa.DataType) -> str:
+    """What the figures need of a column: tables edited with pandas come back with other widths
+    (int64 for int32, large_string for string), which are as good."""
+    if pa.types.is_integer(t) or pa.types.is_floating(t):
+        return "number"
+    if pa.types.is_string(t) or pa.types.is_large_string(t):
+        return "string"
+    if pa.types.is_list(t) or pa.types.is_large_list(t):
+        return "list"
+    return str(t)
+
+
 def _load(folder: Path) -> dict[str, pd.DataFrame]:
     tables = {}
     for name, columns in COLUMNS.items():
@@ -39,12 +54,17 @@ def _load(folder: Path) -> dict[str, pd.DataFrame]:
         if not path.exists():
             raise ReportError(f"{path} is missing: run `arches replay {folder}` first")
         try:
-            tables[name] = pd.read_parquet(path)
+            table = pq.read_table(path)
         except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
             raise ReportError(f"{path} cannot be read ({exc}): run `arches replay {folder}` again") from None
-        missing = [c for c in columns if c not in tables[name].columns]
+        missing = [c for c in columns if c not in table.schema.names]
         if missing:
             raise ReportError(f"{path} is not an arches {name} table (no column {missing[0]!r})")
+        wrong = [c for c in columns if _kind(table.schema.field(c).type) != _kind(SCHEMAS[name].field(c).type)]
+        if wrong:  # a gamma of strings was a traceback deep in a figure
+            raise ReportError(f"{path} is not an arches {name} table (column {wrong[0]!r} holds "
+                              f"{table.schema.field(wrong[0]).type}, not {_kind(SCHEMAS[name].field(wrong[0]).type)}s)")
+        tables[name] = table.to_pandas()
     for name in ("taps", "runs"):
         if tables[name].empty:
             raise ReportError(f"{folder}: the {name} table is empty")

@@ -40,6 +40,9 @@ def read_positions(path: Path, diameter: float) -> tuple[np.ndarray, np.ndarray]
             reason = "it is not text"
         raise PositionsError(f"{path}: not a readable {'parquet' if path.suffix == '.parquet' else 'CSV'} file "
                              f"({reason})") from None
+    twice = sorted({c for c in table.column_names if table.column_names.count(c) > 1})
+    if twice:  # which of the two is meant cannot be known
+        raise PositionsError(f"{path}: the column {twice[0]!r} appears more than once")
     missing = [c for c in ("x", "y") if c not in table.column_names]
     if missing:
         raise PositionsError(f"{path}: missing column {missing[0]!r} (columns: {', '.join(table.column_names)})")

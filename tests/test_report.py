@@ -60,6 +60,10 @@ def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):
     taps[taps["branch"] == "deposit"].to_parquet(folder / "tables" / "taps.parquet")
     out = _cli("report", str(folder), "--force")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "holds deposits only" in out.stderr
+    taps.astype({"gamma": str}).to_parquet(folder / "tables" / "taps.parquet")  # was a traceback in Fig. 3
+    out = _cli("report", str(folder), "--force")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "is not an arches taps table (column 'gamma' holds large_string, not numbers)" in out.stderr
 
 
 def test_a_constant_runs_starting_copy_is_left_out_and_the_report_says_which_taps_it_used(tmp_path):

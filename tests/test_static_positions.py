@@ -48,6 +48,7 @@ def test_parquet_input_with_diameters(tmp_path):
     ("x,y\n-3.0,0.5\n", "left of the left wall"),
     ("x,y\n5.0,-2.0\n", "below the base"),
     ("x,y\n", "no disks"),
+    ("x,y,x\n1.0,0.5,2.0\n", "the column 'x' appears more than once"),  # was a KeyError traceback
     # Arrow quotes the row it stopped at, which went to the terminal as raw bytes.
     (b"x,y\n1.0,0.5\n\xff\xfe,\x00\x01,\x80\x1b[2J\n", "not a readable CSV file (it is not text)"),
 ])
@@ -74,6 +75,12 @@ def test_missing_file_and_bad_flags(tmp_path):
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, (flags, out.stderr)
     out = _cli(str(tmp_path), "--box-width", "5")
     assert out.returncode == 2 and "is a folder" in out.stderr
+    # A recording's tables are replay's: static replaced two of its five, a set no report could read.
+    (tmp_path / "rec" / "tables").mkdir(parents=True)
+    (tmp_path / "rec" / "manifest.json").write_text("{}")
+    out = _cli(str(positions), "--box-width", "5", "--out", str(tmp_path / "rec"), "--force")
+    assert out.returncode == 2 and "is a recording, whose tables replay writes" in out.stderr, out.stderr
+    assert not any((tmp_path / "rec" / "tables").iterdir())
     assert positions.read_text() == "x,y\n1.0,0.5\n2.1,0.5\n"
 
 
