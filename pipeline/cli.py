@@ -365,6 +365,10 @@ def cmd_view(args) -> int:
         raise UsageError(f"{out} is a folder; --out names the .rrd file")
     if out.suffix != ".rrd":  # the viewer tells a recording by its suffix
         raise UsageError(f"--out {out}: a Rerun recording's name ends in .rrd")
+    try:
+        str(out.resolve()).encode("utf-8")
+    except UnicodeEncodeError:  # a name's bytes that are not UTF-8 (surrogate escapes)
+        raise UsageError(f"{str(out)!r} is not valid UTF-8, which rerun needs of a path: give another --out") from None
     if out.exists() and not args.force:
         raise UsageError(f"{out} exists; use --force to replace it")
     t0 = time.perf_counter()

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shlex
 import shutil
 from pathlib import Path
@@ -15,6 +16,14 @@ FORMAT = "arches-recording"  # what a manifest says first: only such folders are
 
 class RecordingError(ValueError):
     """A recording folder that cannot be used as asked (one line)."""
+
+
+def run_name(path: Path) -> str:
+    """What the tables and Rerun call a recording folder, a single log or a positions file: its
+    name (a file's stem), bytes that are not UTF-8 shown as U+FFFD, since both store UTF-8 text
+    (a name with such bytes was a UnicodeEncodeError traceback)."""
+    name = path.stem if path.is_file() else path.name
+    return os.fsencode(name).decode("utf-8", "replace")
 
 
 def bed_log_name(bed: int) -> str:

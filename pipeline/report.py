@@ -54,7 +54,8 @@ def _load(folder: Path) -> dict[str, pd.DataFrame]:
         if not path.exists():
             raise ReportError(f"{path} is missing: run `arches replay {folder}` first")
         try:
-            table = pq.read_table(path)
+            with open(path, "rb") as f:  # a file, not a path: pyarrow takes UTF-8 paths only
+                table = pq.read_table(f)
         except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
             raise ReportError(f"{path} cannot be read ({exc}): run `arches replay {folder}` again") from None
         missing = [c for c in columns if c not in table.schema.names]
@@ -183,7 +184,7 @@ def _draw(folder: Path, out: Path) -> tuple[list[str], list[str]]:
     gammas = _two_gammas(taps)
     starts = int((taps["phase"] == "start").sum())
     left = recording.unfinished(folder)
-    lines = [f"# arches report: {folder.name}", ""] + ([f"**Not finished**: {left}. The figures use the "
+    lines = [f"# arches report: {recording.run_name(folder)}", ""] + ([f"**Not finished**: {left}. The figures use the "
                                                           "configurations recorded so far.", ""] if left else []) + [
              f"{_beds_text(runs, n)}, {len(taps)} saved configurations "
              f"({int((taps['branch'] == 'reversible').sum())} on the reversible branch"

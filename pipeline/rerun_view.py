@@ -166,7 +166,7 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
     source = Path(source)
     first, stop = parse_taps(taps)
     logs = recording.logs(source)
-    name = source.stem if source.is_file() else source.name
+    name = recording.run_name(source)
     rec = rr.RecordingStream("arches", recording_id=f"arches-{name}")
     rec.set_log_time_enabled(False)
     rec.send_recording_start_time_nanos(0)

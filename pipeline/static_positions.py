@@ -17,6 +17,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from pipeline.recording import run_name
 from tracker import arches as A
 from tracker.contacts import contact_set, per_disk_counts
 from tracker.events import BASE, LEFT_WALL, RIGHT_WALL
@@ -33,7 +34,8 @@ def read_positions(path: Path, diameter: float) -> tuple[np.ndarray, np.ndarray]
     if not path.is_file():
         raise PositionsError(f"{path}: no such file")
     try:
-        table = pq.read_table(path) if path.suffix == ".parquet" else pacsv.read_csv(path)
+        with open(path, "rb") as f:  # a file, not a path: pyarrow takes UTF-8 paths only
+            table = pq.read_table(f) if path.suffix == ".parquet" else pacsv.read_csv(f)
     except (pa.ArrowInvalid, OSError) as exc:
         reason = str(exc).splitlines()[0]
         if "\ufffd" in reason or not reason.isprintable():  # arrow quotes the row it stopped at: from a binary file, raw bytes
@@ -113,7 +115,7 @@ def analyse(path: Path, box_width: float, tolerance: float, diameter: float, see
     xy, d = read_positions(path, diameter)
     keys = static_contacts(xy, d, box_width, tolerance)
     n = len(xy)
-    run = path.stem
+    run = run_name(path)
     arches_rows, particle_rows = Rows(ARCHES), Rows(PARTICLES)
     counts = per_disk_counts(n, keys)
     for name in CRITERIA:

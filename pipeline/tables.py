@@ -127,7 +127,7 @@ def tap_measures(state: TrackerState, frame: dict, scene: dict, arch_list: list[
 def recording_tables(folder: Path, static: bool = True) -> dict[str, pa.Table]:
     """Every table of the recording in `folder` (or of one log file)."""
     folder = Path(folder)
-    run = folder.stem if folder.is_file() else folder.name
+    run = recording.run_name(folder)
     rows = {name: Rows(schema) for name, schema in SCHEMAS.items()}
     for log in recording.logs(folder):
         result = replay_log(log, keep_frames=True)
@@ -182,7 +182,8 @@ def write_tables(folder: Path, tables: dict[str, pa.Table]) -> dict[str, Path]:
     tmps = {name: path.with_suffix(".parquet.tmp") for name, path in paths.items()}
     try:
         for name, table in tables.items():
-            pq.write_table(table, tmps[name])
+            with open(tmps[name], "wb") as f:  # a file, not a path: pyarrow takes UTF-8 paths only
+                pq.write_table(table, f)
     except BaseException:
         for tmp in tmps.values():
             tmp.unlink(missing_ok=True)

@@ -262,3 +262,26 @@ def test_a_closed_output_is_one_line_not_a_traceback():
     finally:
         os.close(write)
     assert out.returncode == 1 and out.stderr == "arches: error: the output was closed before the end (broken pipe)\n"
+
+
+def test_a_folder_name_that_is_not_utf8(tmp_path):
+    # Such names (bytes from another encoding) were tracebacks in replay, report, view and
+    # static: pyarrow and rerun take UTF-8 paths only. Now pyarrow gets open files, the tables
+    # name the run with U+FFFD for the odd byte, and view refuses the .rrd path in one line.
+    import os
+
+    import pandas as pd
+
+    def _arches(*args):  # the output names the folder, with its byte that is not UTF-8
+        return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True,
+                              errors="replace", timeout=300)
+
+    folder = tmp_path / os.fsdecode(b"bed\xffs")
+    shutil.copytree(DATA / "small-64", folder)
+    assert _arches("replay", str(folder)).returncode == 0
+    with open(folder / "tables" / "taps.parquet", "rb") as f:  # as pandas must read it: pyarrow takes UTF-8 paths only
+        assert set(pd.read_parquet(f)["run"]) == {"bed\ufffds"}
+    assert _arches("report", str(folder)).returncode == 0 and (folder / "report.md").exists()
+    view = _arches("view", str(folder))
+    assert view.returncode == 2 and view.stderr.count("\n") == 1 and "is not valid UTF-8" in view.stderr, view.stderr
+    assert _arches("view", str(folder), "--out", str(tmp_path / "fine.rrd")).returncode == 0
