@@ -171,6 +171,8 @@ def cmd_record(args) -> int:
         if not args.out:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
+        # Held (open) until the command ends; without a manifest read_manifest refuses below.
+        _held = recording.lock(out) if (out / recording.MANIFEST).is_file() else None
         manifest = recording.read_manifest(out)  # checks the manifest and every complete bed's log
         experiment = experiment_of_manifest(out, manifest)
         # Status "running" with every bed complete: killed before its last manifest write, which
@@ -213,7 +215,12 @@ def cmd_record(args) -> int:
               "(dask gives up after its connect timeout, 30 s by default)", flush=True)
     check_executor(args.executor, args.scheduler, reach=True)
     if not args.resume:
+        # A recording being made is not replaced: its lock is tried before --force may remove it.
+        before = recording.lock(out) if (out / recording.MANIFEST).is_file() else None
         recording.prepare(out, args.force)
+        _held = recording.lock(out)  # held (open) until the command ends
+        if before is not None:
+            before.close()  # the lock of the folder prepare replaced
     say = (lambda *a, **k: None) if args.quiet else print  # --quiet: no progress lines
     p = experiment.protocol
     # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.

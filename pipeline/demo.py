@@ -17,7 +17,7 @@ MADE_BY = "arches demo"
 
 # What a demo writes into its folder (a kill may leave the .tmp and the resume and progress
 # files); anything else there is the user's.
-_OWN = re.compile(r"(manifest\.json|bed-\d{3}\.(mcap|progress\.jsonl|resume\.mcap)|report\.md|[^/]+\.rrd"
+_OWN = re.compile(r"(\.arches\.lock|manifest\.json|bed-\d{3}\.(mcap|progress\.jsonl|resume\.mcap)|report\.md|[^/]+\.rrd"
                   r"|tables/\w+\.parquet|figures/fig\w+\.png)(\.tmp)?|tables|figures")
 
 

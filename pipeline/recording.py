@@ -56,6 +56,25 @@ def prepare(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+LOCK = ".arches.lock"  # held by the process that records the folder
+
+
+def lock(folder: Path):
+    """An exclusive lock on the recording in folder, held while the returned file stays open
+    (the kernel lets it go when the process ends, however it ends); RecordingError if another
+    process holds it: two runs at once mixed their manifest writes."""
+    import fcntl
+
+    handle = open(folder / LOCK, "a")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        raise RecordingError(f"{folder} is being recorded by another arches process: wait for it to end, "
+                             "or stop it first") from None
+    return handle
+
+
 def write_manifest(out: Path, manifest: dict) -> None:
     """Write the manifest atomically (a kill never leaves half a manifest)."""
     manifest = {"format": FORMAT, "version": 1, "program_version": program_version(), **manifest}

@@ -272,6 +272,18 @@ def test_force_replaces_recordings_only(tmp_path):
     # What the file system refuses is one line too (status 1), not a traceback.
     blocked = _cli("record", "--config", str(config), "--out", str(mine / "thesis.tex" / "rec"), "--quiet")
     assert blocked.returncode == 1 and blocked.stderr.count("\n") == 1 and "Not a directory" in blocked.stderr
+    # A recording that another process is making is neither resumed nor replaced: two resumes at
+    # once mixed their manifest writes (one failed on the other's rename).
+    from pipeline import recording
+
+    held = recording.lock(rec)
+    before = {p.name: p.read_bytes() for p in rec.iterdir()}
+    for flags in (("--resume",), ("--config", str(config), "--force")):
+        out = _cli("record", *flags, "--out", str(rec), "--workers", "1")
+        assert out.returncode == 2 and out.stdout == "" and out.stderr.count("\n") == 1, out.stderr
+        assert "is being recorded by another arches process" in out.stderr
+    assert {p.name: p.read_bytes() for p in rec.iterdir()} == before
+    held.close()
     # A resume never writes over a bed log that is not an MCAP file.
     manifest = json.loads((rec / "manifest.json").read_text())
     manifest["beds"][0]["status"] = "pending"
