@@ -264,6 +264,10 @@ def cmd_replay(args) -> int:
         from pipeline.tables import tables_folder
 
         tables = tables_folder(Path(args.path))
+        if tables.parent.exists() and not tables.parent.is_dir():  # a log named without .mcap is its own folder's name
+            raise UsageError(f"{args.path}: a log's tables go to a folder named after it without its suffix, "
+                             f"which is {tables.parent} itself here: rename the log to end in .mcap, "
+                             "or give --no-tables")
         if tables.is_dir() and any(tables.iterdir()) and not args.force:
             raise UsageError(f"{tables} exists; use --force to replace the tables, or --no-tables to only check")
     failures = 0

@@ -285,3 +285,12 @@ def test_a_folder_name_that_is_not_utf8(tmp_path):
     view = _arches("view", str(folder))
     assert view.returncode == 2 and view.stderr.count("\n") == 1 and "is not valid UTF-8" in view.stderr, view.stderr
     assert _arches("view", str(folder), "--out", str(tmp_path / "fine.rrd")).returncode == 0
+
+
+def test_a_log_without_its_suffix_is_refused_before_the_replay(tmp_path):
+    # Its tables' folder would be the log itself: it replayed in full and then failed ("Not a directory").
+    log = tmp_path / "bed"
+    shutil.copy(DATA / "small-64" / "bed-000.mcap", log)
+    out = _arches("replay", str(log))
+    assert out.returncode == 2 and out.stdout == "" and "rename the log to end in .mcap" in out.stderr, out.stderr
+    assert _arches("replay", str(log), "--no-tables").returncode == 0
