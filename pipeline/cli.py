@@ -137,7 +137,7 @@ def cmd_deposit(args) -> int:
     report = deposit(sim, progress=progress)
     for line in report.lines():
         print("  " + line)
-    return 0
+    return 0 if report.at_rest else 1  # a deposit that never settled has not done its job
 
 
 def cmd_record(args) -> int:

@@ -94,6 +94,14 @@ def test_deposit_takes_an_experiment_file_and_says_when_a_bed_has_no_bulk(tmp_pa
     assert "packing fraction n/a (bed too shallow for the bulk band, see README)" in out.stdout
 
 
+def test_a_deposit_that_never_settles_exits_non_zero(tmp_path):
+    # Four disks without weight drift for good: the report said "NOT settled" and exited 0.
+    path = tmp_path / "weightless.toml"
+    path.write_text("[scene]\nn_particles = 4\nbox_width = 5.0\nfill_height = 3.0\ngravity = 0.0\ndt = 0.0003\n")
+    out = _arches("deposit", "--config", str(path), "--quiet")
+    assert out.returncode == 1 and "NOT settled: stopped at the time limit" in out.stdout, out.stderr
+
+
 def test_cli_missing_file_and_bad_flags(tmp_path):
     for args, expected in [(("deposit", "--config", str(tmp_path / "none.toml")), "cannot read"),
                            (("deposit", "--seed", "x"), "invalid int value"),
