@@ -194,8 +194,8 @@ def cmd_record(args) -> int:
             if args.taps < 1:
                 raise UsageError(f"--taps must be at least 1, got {args.taps}")
             gamma = 1.0 if args.gamma is None else args.gamma
-            if not gamma > 0:
-                raise UsageError(f"--gamma must be positive, got {gamma}")
+            if not 0 < gamma < math.inf:
+                raise UsageError(f"--gamma must be positive and finite, got {gamma}")
             # Which taps, not how each is run: beds, omega, the settle criterion, max_tap_steps and
             # frames_every stay those of --config.
             experiment = Experiment(experiment.scene, replace(

@@ -176,6 +176,7 @@ def test_unknown_preset_and_bad_flags(tmp_path):
     for args, message in [(("--preset", "slow", "--out", rec), "unknown preset 'slow'"),
                           (("--taps", "0", "--out", rec), "--taps must be at least 1"),
                           (("--taps", "2", "--gamma", "-1", "--out", rec), "--gamma must be positive"),
+                          (("--taps", "2", "--gamma", "inf", "--out", rec), "--gamma must be positive and finite, got inf"),
                           (("--workers", "0", "--out", rec), "--workers must be at least 1"),
                           (("--resume",), "--resume needs --out"),
                           (("--resume", "--out", rec), "is not a recording"),
