@@ -179,18 +179,24 @@ def write_rrd(source: Path, out: Path, taps: str | None = None, supports: bool =
         rrb.Horizontal(rrb.Tabs(*views), rrb.TimeSeriesView(origin="/metrics", name="metrics"), column_shares=[3, 2]),
         rrb.TimePanel(timeline="tap"), collapse_panels=True)
     # Written beside out and renamed at the end: a log that turns out unreadable halfway leaves
-    # no .rrd behind, and an existing out is untouched until the new one is complete.
+    # no .rrd behind, and an existing out is untouched until the new one is complete. Kept in
+    # memory and written by Python, not by rerun's file sink: that one logs a full disk and
+    # carries on, and a cut .rrd went out under its final name with exit status 0.
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(out.name + ".partial")
     partial.open("wb").close()  # a folder that cannot be written fails here, in one line
     try:
-        rec.save(str(partial), default_blueprint=blueprint)
-        frames = sum(_write_bed(rr, rec, log, run, prefix, first, stop, supports)
-                     for log, run, prefix in zip(logs, runs, prefixes))
-        rec.flush()
-        rec.disconnect()
+        memory = rec.memory_recording()
+        try:
+            rec.send_blueprint(blueprint, make_active=True, make_default=True)
+            frames = sum(_write_bed(rr, rec, log, run, prefix, first, stop, supports)
+                         for log, run, prefix in zip(logs, runs, prefixes))
+        finally:
+            data = memory.drain_as_bytes()  # on a failure too: a sink dropped undrained warns on stderr
         if taps is not None and frames == 0:
             raise recording.RecordingError(f"--taps {taps} selects no saved configuration of {source}")
+        with open(partial, "wb") as f:
+            f.write(data)
         partial.replace(out)
     finally:
         partial.unlink(missing_ok=True)
