@@ -66,7 +66,7 @@ def _plural(n: int, noun: str) -> str:
 
 
 def _path(text: str) -> str:
-    """argparse type of every --out: a path, not an empty string (which would mean the default)."""
+    """argparse type of every --out and --config: a path, not an empty string (which would mean the default)."""
     if not text.strip():
         raise argparse.ArgumentTypeError("must not be empty (leave the flag out for the default)")
     return text
@@ -121,7 +121,7 @@ def cmd_demo(args) -> int:
 
 
 def cmd_deposit(args) -> int:
-    from pipeline.deposit import deposit
+    from pipeline.deposit import MAX_TIME as DEPOSIT_MAX_TIME, deposit
     from sim import Simulation
 
     scene = _scene(args)
@@ -137,7 +137,10 @@ def cmd_deposit(args) -> int:
     report = deposit(sim, progress=progress)
     for line in report.lines():
         print("  " + line)
-    return 0 if report.at_rest else 1  # a deposit that never settled has not done its job
+    if not report.at_rest:  # a deposit that never settled has not done its job
+        print(f"arches: the bed did not settle within {DEPOSIT_MAX_TIME:g} sqrt(d/g)", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_record(args) -> int:
@@ -171,8 +174,6 @@ def cmd_record(args) -> int:
         if not args.out:
             raise UsageError("--resume needs --out, the recording to continue")
         out = Path(args.out)
-        # Held (open) until the command ends; without a manifest read_manifest refuses below.
-        _held = recording.lock(out) if (out / recording.MANIFEST).is_file() else None
         manifest = recording.read_manifest(out)  # checks the manifest and every complete bed's log
         experiment = experiment_of_manifest(out, manifest)
         # Status "running" with every bed complete: killed before its last manifest write, which
@@ -180,6 +181,7 @@ def cmd_record(args) -> int:
         if manifest.get("status") == "complete" and all(bed["status"] == "complete" for bed in manifest["beds"]):
             print(f"arches record: {out} is complete: nothing to resume")
             return 0
+        _held = recording.lock(out)  # held (open) until the command ends
         check_resumable(bed_tasks(experiment, out), manifest)  # before any output: a refusal is the only line
     else:
         if args.preset and args.config:
@@ -215,8 +217,9 @@ def cmd_record(args) -> int:
               "(dask gives up after its connect timeout, 30 s by default)", flush=True)
     check_executor(args.executor, args.scheduler, reach=True)
     if not args.resume:
-        # A recording being made is not replaced: its lock is tried before --force may remove it.
-        before = recording.lock(out) if (out / recording.MANIFEST).is_file() else None
+        # A recording being made is not replaced: its lock is tried before --force may remove it
+        # (without --force prepare refuses a recording anyway).
+        before = recording.lock_if_recording(out) if args.force else None
         recording.prepare(out, args.force)
         _held = recording.lock(out)  # held (open) until the command ends
         if before is not None:
@@ -228,7 +231,8 @@ def cmd_record(args) -> int:
     runs = logs - p.beds  # and run_experiment runs one process per log at most
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
     if runs:  # a run taps at the Gamma of the ramp's configuration it starts from (pipeline.beds)
-        moved = [f"{g:g} -> {branch_tap(p, g).gamma:.4g}" for g in p.constant_gammas if branch_tap(p, g).gamma != g]
+        moved = [f"{g:g} -> {branch_tap(p, g).gamma:.4g}" for g in p.constant_gammas
+                 if not math.isclose(branch_tap(p, g).gamma, g, rel_tol=1e-9)]  # 3 x 0.1 is not 0.3
         runs_text += f", at the ramp's Gamma nearest each asked ({', '.join(moved)})" if moved else ""
     print(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
         f"from seed {experiment.scene.seed}{runs_text}, {min(workers, logs)} worker(s) ({args.executor}) -> {out}"
@@ -243,6 +247,9 @@ def cmd_record(args) -> int:
         caveat = ("; beds already running on the Dask cluster go on until their tap limit: wait for "
                   "them or restart its workers first") if args.executor == "dask" else ""
         how, status = _stopped(exc) if isinstance(exc, KeyboardInterrupt) else (f"error: {_os_error(exc)}", 1)
+        if not (out / recording.MANIFEST).is_file():  # stopped before the first manifest write
+            print(f"arches: {how}; nothing was recorded in {out}", file=sys.stderr)
+            return status
         print(f"arches: {how}; every completed tap is kept: continue with "
               f"arches record --resume --out {shlex.quote(str(out))}{caveat}", file=sys.stderr)
         return status
@@ -503,6 +510,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     import signal
+
+    # A file name's bytes that are not UTF-8 are printed back as they are, under any locale
+    # (under a strict one printing such a path was a UnicodeEncodeError).
+    if hasattr(sys.stdout, "reconfigure"):
+        sys.stdout.reconfigure(errors="surrogateescape")
 
     before = signal.signal(signal.SIGTERM, _on_sigterm)
     try:

@@ -15,10 +15,18 @@ from pipeline.replay import replay_log
 MADE_BY = "arches demo"
 
 
-# What a demo writes into its folder (a kill may leave the .tmp and the resume and progress
-# files); anything else there is the user's.
-_OWN = re.compile(r"(\.arches\.lock|manifest\.json|bed-\d{3}\.(mcap|progress\.jsonl|resume\.mcap)|report\.md|[^/]+\.rrd"
-                  r"|tables/\w+\.parquet|figures/fig\w+\.png)(\.tmp)?|tables|figures")
+def _own(out: Path) -> re.Pattern:
+    """Every path (relative to out) that a demo writes into out, by its exact name, with what a
+    kill leaves (.tmp, .partial, figures.tmp/, a resume's and the progress files); anything
+    else there is the user's, a supports.rrd or a my_fit.parquet too."""
+    from pipeline.report import FIGURES
+    from pipeline.tables import SCHEMAS
+
+    figures = "|".join(map(re.escape, FIGURES))
+    tables = "|".join(map(re.escape, SCHEMAS))
+    return re.compile(rf"({re.escape(recording.LOCK)}|manifest\.json(\.tmp)?|bed-\d{{3}}\.(mcap|progress\.jsonl|resume\.mcap)"
+                      rf"|report\.md(\.tmp)?|{re.escape(out.name)}\.rrd(\.partial)?|tables|tables/({tables})\.parquet(\.tmp)?"
+                      rf"|figures(\.tmp)?|figures(\.tmp)?/({figures}))")
 
 
 def prepare_demo_folder(out: Path) -> None:
@@ -35,7 +43,8 @@ def prepare_demo_folder(out: Path) -> None:
             raise recording.RecordingError(f"{out} exists and was not written by arches demo; "
                                            "move it away or choose another --out")
         entries = sorted(out.rglob("*"))
-        foreign = [e for e in entries if e.is_symlink() or not _OWN.fullmatch(e.relative_to(out).as_posix())]
+        own = _own(out)
+        foreign = [e for e in entries if e.is_symlink() or not own.fullmatch(e.relative_to(out).as_posix())]
         if foreign:
             raise recording.RecordingError(f"{out} holds {foreign[0].relative_to(out)}, which arches demo did not "
                                            "write: move it away or choose another --out")
@@ -47,7 +56,11 @@ def prepare_demo_folder(out: Path) -> None:
 def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
     say = (lambda *a, **k: None) if quiet else print  # progress lines; the first and the outputs always print
     experiment = load_preset("quick")
+    before = recording.lock_if_recording(out)  # a demo being recorded is not replaced
     prepare_demo_folder(out)
+    _held = recording.lock(out)  # held (open) until the demo ends
+    if before is not None:
+        before.close()
     workers = workers or os.cpu_count() or 1
     processes = min(workers, len(bed_tasks(experiment, out)))  # run_experiment runs one per bed at most
     p = experiment.protocol

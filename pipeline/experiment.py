@@ -115,6 +115,8 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
         previous = recording.read_manifest(folder)
         check_resumable(tasks, previous)
         old = {b["bed"]: b for b in previous.get("beds", [])}
+        if "made_by" in previous:  # a resumed demo stays the demo's, which the next demo may replace
+            manifest.setdefault("made_by", previous["made_by"])
     manifest["beds"] = [manifest_entry(t) for t in tasks]
     for entry in manifest["beds"]:
         if old.get(entry["bed"], {}).get("status") == "complete":

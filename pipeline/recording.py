@@ -12,6 +12,7 @@ from pipeline.log_schema import program_version
 
 MANIFEST = "manifest.json"
 FORMAT = "arches-recording"  # what a manifest says first: only such folders are replaced
+LOCK = ".arches.lock"  # held by the process that records the folder
 
 
 class RecordingError(ValueError):
@@ -37,7 +38,8 @@ def prepare(out: Path, force: bool) -> None:
         raise RecordingError(f"{out} exists and is not a folder")
     if out.is_symlink() and force:  # replacing would mean deleting what it points to, or the link alone
         raise RecordingError(f"{out} is a symbolic link: give the folder it points to ({out.resolve()}) with --force")
-    if out.is_dir() and any(out.iterdir()):
+    # What a run stopped before its first manifest write leaves (a full disk, a kill) is no recording.
+    if out.is_dir() and any(p.name not in (LOCK, MANIFEST + ".tmp") for p in out.iterdir()):
         if not (out / MANIFEST).exists():
             raise RecordingError(f"{out} holds files that are not an arches recording; "
                                  "choose another --out (--force replaces recordings only)")
@@ -56,9 +58,6 @@ def prepare(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-LOCK = ".arches.lock"  # held by the process that records the folder
-
-
 def lock(folder: Path):
     """An exclusive lock on the recording in folder, held while the returned file stays open
     (the kernel lets it go when the process ends, however it ends); RecordingError if another
@@ -73,6 +72,16 @@ def lock(folder: Path):
         raise RecordingError(f"{folder} is being recorded by another arches process: wait for it to end, "
                              "or stop it first") from None
     return handle
+
+
+def lock_if_recording(folder: Path):
+    """lock(folder) when folder holds a recording, else None: a lock file is made in recordings
+    only, never in a folder that is then refused."""
+    try:
+        manifest_of(folder)
+    except RecordingError:
+        return None
+    return lock(folder)
 
 
 def write_manifest(out: Path, manifest: dict) -> None:

@@ -38,6 +38,8 @@ COLUMNS = {"taps": ("run", "bed", "tap", "phase", "branch", "gamma", "phi", "z",
 def _kind(t: pa.DataType) -> str:
     """What the figures need of a column: tables edited with pandas come back with other widths
     (int64 for int32, large_string for string), which are as good."""
+    if pa.types.is_dictionary(t):  # pandas' category columns
+        t = t.value_type
     if pa.types.is_integer(t) or pa.types.is_floating(t):
         return "number"
     if pa.types.is_string(t) or pa.types.is_large_string(t):
@@ -157,14 +159,15 @@ def make_report(folder: Path, force: bool = False) -> list[Path]:
     stage.mkdir()
     try:
         names, lines = _draw(folder, stage)
-        text.write_text("\n".join(lines) + "\n")
+        text.write_text("\n".join(lines) + "\n", errors="replace")  # a path's bytes that are not UTF-8
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         text.unlink(missing_ok=True)
         raise
-    if (folder / "figures").exists():
-        shutil.rmtree(folder / "figures")
-    stage.rename(folder / "figures")
+    (folder / "figures").mkdir(exist_ok=True)
+    for name in names:  # one by one: anything else of the user's in figures/ stays
+        os.replace(stage / name, folder / "figures" / name)
+    stage.rmdir()
     os.replace(text, folder / "report.md")
     return [folder / "figures" / name for name in names] + [folder / "report.md"]
 

@@ -176,7 +176,7 @@ def write_tables(folder: Path, tables: dict[str, pa.Table]) -> dict[str, Path]:
     """Write each table to folder/tables/NAME.parquet, replacing (never adding to) old ones: all
     are written first, so that a failure (a full disk) leaves the old set, not a mix."""
     out = tables_folder(folder)
-    made = not out.exists()
+    made = [d for d in (out, *out.parents) if not d.exists()]  # deepest first: removed again on a failure
     out.mkdir(parents=True, exist_ok=True)
     paths = {name: out / f"{name}.parquet" for name in tables}
     tmps = {name: path.with_suffix(".parquet.tmp") for name, path in paths.items()}
@@ -187,8 +187,8 @@ def write_tables(folder: Path, tables: dict[str, pa.Table]) -> dict[str, Path]:
     except BaseException:
         for tmp in tmps.values():
             tmp.unlink(missing_ok=True)
-        if made:
-            out.rmdir()
+        for d in made:
+            d.rmdir()
         raise
     for name, path in paths.items():
         os.replace(tmps[name], path)

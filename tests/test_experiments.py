@@ -277,6 +277,9 @@ def test_force_replaces_recordings_only(tmp_path):
     # once mixed their manifest writes (one failed on the other's rename).
     from pipeline import recording
 
+    manifest = json.loads((rec / "manifest.json").read_text())
+    manifest["beds"][0]["status"] = "pending"  # something to resume (a complete one has nothing, lock or not)
+    (rec / "manifest.json").write_text(json.dumps(manifest))
     held = recording.lock(rec)
     before = {p.name: p.read_bytes() for p in rec.iterdir()}
     for flags in (("--resume",), ("--config", str(config), "--force")):
@@ -294,6 +297,36 @@ def test_force_replaces_recordings_only(tmp_path):
     assert out.returncode == 2 and "not an MCAP file; move it away before resuming" in out.stderr
     assert out.stdout == ""  # refused before the header that starts a run
     assert (rec / "bed-000.mcap").read_bytes() == b"my own notes, not a log"
+
+
+@pytest.mark.parametrize("after_manifest", [True, False])
+def test_a_full_disk_while_recording_is_one_line_that_says_what_is_left(tmp_path, monkeypatch, capsys, after_manifest):
+    # It was four chained tracebacks; with no manifest written yet it offered a --resume that could
+    # not work, and left a folder that the next record refused even with --force.
+    from pipeline import cli, recording
+
+    real = E.run_experiment
+
+    def full_disk(experiment, folder, **kw):
+        if after_manifest:
+            recording.write_manifest(folder, {**experiment.to_dict(), "status": "running", "beds": []})
+        else:
+            (folder / "manifest.json.tmp").write_text("{")  # a write that the full disk cut short
+        raise OSError(28, "No space left on device")
+
+    config = tmp_path / "tiny.toml"
+    config.write_text(TINY.format(taps=1))
+    out = tmp_path / "rec"
+    monkeypatch.setattr(E, "run_experiment", full_disk)
+    assert cli.main(["record", "--config", str(config), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("arches: error: No space left on device; "), err
+    if after_manifest:
+        assert f"every completed tap is kept: continue with arches record --resume --out {out}" in err
+        return
+    assert err.endswith(f"nothing was recorded in {out}\n")
+    monkeypatch.setattr(E, "run_experiment", real)
+    assert cli.main(["record", "--config", str(config), "--out", str(out), "--quiet"]) == 0  # not refused
 
 
 @pytest.mark.parametrize("stop, how, status", [("ctrl-c", "interrupted", 130), ("kill", "terminated", 143)])

@@ -273,8 +273,10 @@ def test_a_folder_name_that_is_not_utf8(tmp_path):
     import pandas as pd
 
     def _arches(*args):  # the output names the folder, with its byte that is not UTF-8
+        # A strict locale's stdout, as under en_US.UTF-8 (C.UTF-8's escapes such bytes by itself).
+        env = {**os.environ, "PYTHONIOENCODING": "utf-8:strict"}
         return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True,
-                              errors="replace", timeout=300)
+                              errors="replace", timeout=300, env=env)
 
     folder = tmp_path / os.fsdecode(b"bed\xffs")
     shutil.copytree(DATA / "small-64", folder)
@@ -285,6 +287,12 @@ def test_a_folder_name_that_is_not_utf8(tmp_path):
     view = _arches("view", str(folder))
     assert view.returncode == 2 and view.stderr.count("\n") == 1 and "is not valid UTF-8" in view.stderr, view.stderr
     assert _arches("view", str(folder), "--out", str(tmp_path / "fine.rrd")).returncode == 0
+    # Unfinished, the report names the folder in its first lines, in report.md too.
+    manifest = json.loads((folder / "manifest.json").read_text())
+    manifest["status"], manifest["beds"][0]["status"] = "running", "pending"
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    out = _arches("report", str(folder), "--force")
+    assert out.returncode == 0 and "is not finished" in out.stderr, out.stderr
 
 
 def test_a_log_without_its_suffix_is_refused_before_the_replay(tmp_path):

@@ -60,6 +60,11 @@ def test_report_refuses_what_it_cannot_plot_and_keeps_what_exists(tmp_path):
     taps[taps["branch"] == "deposit"].to_parquet(folder / "tables" / "taps.parquet")
     out = _cli("report", str(folder), "--force")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "holds deposits only" in out.stderr
+    assert _cli("replay", str(folder), "--force").returncode == 0
+    taps = pd.read_parquet(folder / "tables" / "taps.parquet")
+    taps.astype({"phase": "category"}).to_parquet(folder / "tables" / "taps.parquet")  # pandas' categories pass
+    out = _cli("report", str(folder), "--force")
+    assert out.returncode == 0, out.stderr
     taps.astype({"gamma": str}).to_parquet(folder / "tables" / "taps.parquet")  # was a traceback in Fig. 3
     out = _cli("report", str(folder), "--force")
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
@@ -136,3 +141,9 @@ def test_a_report_that_fails_leaves_no_half_set(tmp_path, monkeypatch):
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real)
     paths = make_report(folder)  # no --force needed: nothing was left
     assert [p.name for p in paths] == [*FIGURES, "report.md"] and all(p.exists() for p in paths)
+    # --force replaces the report's own figures, not a file of the user's beside them.
+    (folder / "figures" / "my_plot.png").write_text("mine")
+    make_report(folder, force=True)
+    assert (folder / "figures" / "my_plot.png").read_text() == "mine"
+    assert sorted(p.name for p in folder.iterdir()) == sorted([p.name for p in DATA.iterdir()] + [
+        "figures", "report.md", "tables"])

@@ -79,7 +79,7 @@ def test_a_write_that_fails_keeps_the_old_set_whole(tmp_path, monkeypatch):
     calls.clear()
     with pytest.raises(OSError, match="No space"):  # a first write: no tables/ folder is left either
         T.write_tables(tmp_path / "new", renamed)
-    assert not (tmp_path / "new" / "tables").exists()
+    assert not (tmp_path / "new").exists()
 
 
 def test_duckdb_reads_the_tables(written):
