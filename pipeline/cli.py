@@ -66,9 +66,10 @@ def _plural(n: int, noun: str) -> str:
 
 
 def _path(text: str) -> str:
-    """argparse type of every --out and --config: a path, not an empty string (which would mean the default)."""
+    """argparse type of every path argument: a path, not an empty string (which, for an --out,
+    would mean the default; given as an input, "" is the current folder)."""
     if not text.strip():
-        raise argparse.ArgumentTypeError("must not be empty (leave the flag out for the default)")
+        raise argparse.ArgumentTypeError("must not be empty")  # for a flag: leave it out for the default
     return text
 
 
@@ -463,14 +464,14 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--quiet", action="store_true", help="no progress lines")
     record.set_defaults(func=cmd_record)
     replay = sub.add_parser("replay", help="fold a recording's events and check every digest")
-    replay.add_argument("path", help="recording folder (tables go to PATH/tables/) or one .mcap log "
+    replay.add_argument("path", type=_path, help="recording folder (tables go to PATH/tables/) or one .mcap log "
                         "(tables go to LOG/tables/, beside it)")
     replay.add_argument("--no-tables", action="store_true", help="only check the digests")
     replay.add_argument("--no-static", action="store_true", help="skip the static criteria (faster)")
     replay.add_argument("--force", action="store_true", help="replace the tables a replay wrote before")
     replay.set_defaults(func=cmd_replay)
     view = sub.add_parser("view", help="a Rerun recording (.rrd) of a recording or log")
-    view.add_argument("path", help="recording folder or .mcap log")
+    view.add_argument("path", type=_path, help="recording folder or .mcap log")
     view.add_argument("--taps", help="A:B, the saved configurations from tap A up to (not including) B")
     view.add_argument("--out", type=_path, help="the .rrd file (default: RECORDING/NAME.rrd or LOG.rrd)")
     view.add_argument("--supports", action="store_true", help="also draw each disk's support links as arrows")
@@ -478,11 +479,11 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--force", action="store_true", help="replace an existing .rrd")
     view.set_defaults(func=cmd_view)
     report = sub.add_parser("report", help="the paper's figures and report.md from a recording's tables")
-    report.add_argument("path", help="recording folder (after arches replay)")
+    report.add_argument("path", type=_path, help="recording folder (after arches replay)")
     report.add_argument("--force", action="store_true", help="replace an existing report.md and figures/")
     report.set_defaults(func=cmd_report)
     static = sub.add_parser("static", help="arches of a configuration without history (CSV or parquet of x, y)")
-    static.add_argument("positions", help="CSV or parquet file with columns x, y and optionally diameter")
+    static.add_argument("positions", type=_path, help="CSV or parquet file with columns x, y and optionally diameter")
     static.add_argument("--box-width", type=float, required=True, help="width of the box, same unit as x")
     static.add_argument("--tolerance", type=float, default=0.05,
                         help="contact when centres are closer than d (1 + tolerance) (default 0.05)")

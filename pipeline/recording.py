@@ -111,7 +111,8 @@ def read_manifest(folder: Path) -> dict:
         log = folder / bed["log"]
         taps = closed_log_taps(log) if log.is_file() else None
         if taps != bed["taps"]:
-            problem = ("is missing" if not log.is_file() else "is cut short or damaged" if taps is None else
+            problem = ("is not a file" if log.exists() and not log.is_file() else "is missing" if not log.is_file()
+                       else "is cut short or damaged" if taps is None else
                        f"holds {taps} complete taps of {bed['taps']}")
             raise RecordingError(f"{path} calls bed {bed['bed']} complete, but its log {log.name} {problem}: "
                                  f"copy the log back, or set the bed's status in {MANIFEST} to \"pending\" and "

@@ -131,17 +131,21 @@ def test_a_damaged_length_inside_a_chunk_is_damage_not_out_of_memory(rec):
     _refused(out, "damaged in bytes", "a length in it is too large to read")
 
 
-@pytest.mark.parametrize("damage", ["deleted", "cut"])
+@pytest.mark.parametrize("damage", ["deleted", "cut", "a folder"])
 def test_a_finished_bed_without_its_whole_log_is_refused(rec, damage):
     log = rec / "bed-001.mcap"
     whole = log.read_bytes()
-    if damage == "deleted":
-        log.unlink()
-    else:
+    if damage == "cut":
         log.write_bytes(whole[:len(whole) // 2])
-    problem = "is missing" if damage == "deleted" else "is cut short or damaged"
+    else:
+        log.unlink()
+    if damage == "a folder":
+        log.mkdir()
+    problem = {"deleted": "is missing", "cut": "is cut short or damaged", "a folder": "is not a file"}[damage]
     _refused(_cli("replay", str(rec)), "calls bed 1 complete", f"bed-001.mcap {problem}")
     assert not (rec / "tables").exists()
+    if damage == "a folder":  # (it said "is missing")
+        return
     before = {p.name: p.read_bytes() for p in rec.iterdir()}
     _refused(_cli("record", "--resume", "--out", str(rec), "--workers", "1", "--quiet"), "calls bed 1 complete")
     assert {p.name: p.read_bytes() for p in rec.iterdir()} == before

@@ -116,6 +116,7 @@ def test_cli_missing_file_and_bad_flags(tmp_path):
                            # An empty --config ran the paper's 512-disk deposit; /dev/zero was read until
                            # memory ran out.
                            (("record", "--config", ""), "argument --config: must not be empty"),
+                           (("view", ""), "argument path: must not be empty"),  # was about an --out of ".rrd"
                            (("deposit", "--config", "/dev/zero"), "/dev/zero is longer than 1,000,000 bytes"),
                            (("view", str(tmp_path), "--out", str(tmp_path / "x.txt")), "a Rerun recording's name ends in .rrd"),
                            (("report", str(tmp_path)), "is not a recording (no manifest.json)")]:
