@@ -24,6 +24,11 @@ REFUSALS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT, 
 UNNAMED = {errno.ENOSPC, errno.EDQUOT, errno.EPIPE}
 
 
+def _refusal(exc: OSError) -> bool:
+    """Whether exc is the file system refusing what the user asked (one line), not a bug."""
+    return exc.errno in UNNAMED or exc.errno in REFUSALS and exc.filename is not None
+
+
 def _os_error(exc: OSError) -> str:
     """One line for a refusal of the file system; after a broken pipe stdout is let go quietly."""
     if exc.errno == errno.EPIPE:
@@ -151,9 +156,8 @@ def cmd_record(args) -> int:
 
     from pipeline import recording
     from pipeline.beds import bed_tasks
-    from pipeline.protocols import branch_tap
-    from pipeline.experiment import check_executor, check_resumable, experiment_of_manifest, run_experiment
-    from pipeline.protocols import Experiment, Protocol, load_experiment, load_preset
+    from pipeline.experiment import check_executor, check_resumable, experiment_of_manifest, processes, run_experiment
+    from pipeline.protocols import Experiment, Protocol, branch_tap, load_experiment, load_preset
     from sim import Scene
 
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -217,33 +221,28 @@ def cmd_record(args) -> int:
         print(f"arches record: connecting to the Dask scheduler at {args.scheduler} "
               "(dask gives up after its connect timeout, 30 s by default)", flush=True)
     check_executor(args.executor, args.scheduler, reach=True)
-    if not args.resume:
-        # A recording being made is not replaced: its lock is tried before --force may remove it
-        # (without --force prepare refuses a recording anyway).
-        before = recording.lock_if_recording(out) if args.force else None
-        recording.prepare(out, args.force)
-        _held = recording.lock(out)  # held (open) until the command ends
-        if before is not None:
-            before.close()  # the lock of the folder prepare replaced
+    if not args.resume:  # the lock is held (open) until the command ends
+        _held = recording.claim(out, lambda: recording.prepare(out, args.force), replacing=args.force)
     say = (lambda *a, **k: None) if args.quiet else print  # --quiet: no progress lines
     p = experiment.protocol
     # Every log is numbered as a bed (bed-NNN.mcap), a constant-Gamma run's too: say which are which.
     logs = len(bed_tasks(experiment, out))
-    runs = logs - p.beds  # and run_experiment runs one process per log at most
+    runs = logs - p.beds
     runs_text = f" and {runs} constant-Gamma run(s) from them (logs bed-{p.beds:03d} on)" if runs else ""
     if runs:  # a run taps at the Gamma of the ramp's configuration it starts from (pipeline.beds)
-        moved = [f"{g:g} -> {branch_tap(p, g).gamma:.4g}" for g in p.constant_gammas
-                 if not math.isclose(branch_tap(p, g).gamma, g, rel_tol=1e-9)]  # 3 x 0.1 is not 0.3
+        starts = {g: branch_tap(p, g).gamma for g in p.constant_gammas}
+        moved = [f"{g:g} -> {start:.4g}" for g, start in starts.items()
+                 if not math.isclose(start, g, rel_tol=1e-9)]  # 3 x 0.1 is not 0.3
         runs_text += f", at the ramp's Gamma nearest each asked ({', '.join(moved)})" if moved else ""
     print(f"arches record: {experiment.name}: {experiment.scene.n_particles} disks, {p.kind}, {p.beds} bed(s) "
-        f"from seed {experiment.scene.seed}{runs_text}, {min(workers, logs)} worker(s) ({args.executor}) -> {out}"
+        f"from seed {experiment.scene.seed}{runs_text}, {processes(workers, logs)} worker(s) ({args.executor}) -> {out}"
         + (" (resuming)" if args.resume else ""), flush=True)
     try:
         outcomes = run_experiment(experiment, out, workers=workers, executor=args.executor,
                                   scheduler=args.scheduler, resume=args.resume,
                                   report=lambda line: say(line, flush=True))
     except (KeyboardInterrupt, OSError) as exc:
-        if isinstance(exc, OSError) and exc.errno not in REFUSALS | UNNAMED:
+        if isinstance(exc, OSError) and not _refusal(exc):
             raise
         caveat = ("; beds already running on the Dask cluster go on until their tap limit: wait for "
                   "them or restart its workers first") if args.executor == "dask" else ""
@@ -546,7 +545,7 @@ def _run(argv: list[str] | None) -> int:
         print(f"arches: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        if not (exc.errno in UNNAMED or exc.errno in REFUSALS and exc.filename is not None):
+        if not _refusal(exc):
             raise  # not a path the user gave being refused: a bug, whose traceback is wanted
         print(f"arches: error: {_os_error(exc)}", file=sys.stderr)
         return 1

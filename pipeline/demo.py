@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pipeline import recording
 from pipeline.beds import bed_tasks
-from pipeline.experiment import run_experiment
+from pipeline.experiment import processes, run_experiment
 from pipeline.protocols import load_preset
 from pipeline.replay import replay_log
 
@@ -56,17 +56,14 @@ def prepare_demo_folder(out: Path) -> None:
 def run_demo(out: Path, workers: int | None = None, quiet: bool = False) -> int:
     say = (lambda *a, **k: None) if quiet else print  # progress lines; the first and the outputs always print
     experiment = load_preset("quick")
-    before = recording.lock_if_recording(out)  # a demo being recorded is not replaced
-    prepare_demo_folder(out)
-    _held = recording.lock(out)  # held (open) until the demo ends
-    if before is not None:
-        before.close()
+    # A demo being recorded is not replaced; the lock is held (open) until the demo ends.
+    _held = recording.claim(out, lambda: prepare_demo_folder(out), replacing=True)
     workers = workers or os.cpu_count() or 1
-    processes = min(workers, len(bed_tasks(experiment, out)))  # run_experiment runs one per bed at most
     p = experiment.protocol
     print(f"arches demo: the quick preset, {p.beds} beds of {experiment.scene.n_particles} disks: deposit, "
         f"Gamma up to {p.gamma_max} and back in steps of {p.delta_gamma}, then {p.constant_taps} taps at "
-        f"each of {', '.join(map(str, p.constant_gammas))} ({processes} workers)", flush=True)
+        f"each of {', '.join(map(str, p.constant_gammas))} "
+        f"({processes(workers, len(bed_tasks(experiment, out)))} workers)", flush=True)
     t0 = time.perf_counter()
     outcomes = run_experiment(experiment, out, workers=workers, report=lambda line: say(line, flush=True),
                               manifest_extra={"made_by": MADE_BY})

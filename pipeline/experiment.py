@@ -88,6 +88,12 @@ def _ready(task: BedTask, by_log: dict[str, BedTask], finished: set[int], progre
     return parent.bed in finished or progress[parent.bed].last.get("taps_done", 0) > task.parent_tap
 
 
+def processes(workers: int, logs: int) -> int:
+    """The worker processes run_experiment starts for this many logs to record: one per log at
+    most (a trillion asked for was an OverflowError in the pool)."""
+    return min(workers, max(logs, 1))
+
+
 def check_resumable(tasks: list[BedTask], manifest: dict) -> None:
     """Refuse (LogError) a resume whose unfinished beds have logs that are not theirs, before any
     bed runs: a refusal must not wait for the others to finish."""
@@ -164,7 +170,7 @@ def run_experiment(experiment: Experiment, folder: Path, workers: int = 1, execu
         for task in _order(todo):
             finish(run_bed(task, on_tap=lambda entry: poll()))
     else:
-        pool = _pool(executor, min(workers, max(len(todo), 1)), scheduler)  # a process per bed at most
+        pool = _pool(executor, processes(workers, len(todo)), scheduler)
         interrupted = False
         try:
             pending, running = list(todo), {}

@@ -6,6 +6,7 @@ import os
 import shlex
 import shutil
 from pathlib import Path
+from typing import Callable
 
 from pipeline.log_reader import closed_log_taps
 from pipeline.log_schema import program_version
@@ -74,14 +75,26 @@ def lock(folder: Path):
     return handle
 
 
-def lock_if_recording(folder: Path):
-    """lock(folder) when folder holds a recording, else None: a lock file is made in recordings
-    only, never in a folder that is then refused."""
+def _is_recording(folder: Path) -> bool:
     try:
         manifest_of(folder)
     except RecordingError:
-        return None
-    return lock(folder)
+        return False
+    return True
+
+
+def claim(out: Path, prepare: Callable[[], None], replacing: bool):
+    """prepare() the folder out and return the lock of what it leaves (held while the returned
+    file stays open). With replacing (prepare may remove a recording in out), a recording there
+    is locked first: one being recorded is refused, not removed. Without it prepare refuses a
+    recording by itself, and no lock file is made first (on read-only media that failed before
+    the refusal that says what out holds)."""
+    before = lock(out) if replacing and _is_recording(out) else None  # lock files in recordings only
+    prepare()
+    held = lock(out)
+    if before is not None:
+        before.close()  # the lock of what prepare removed
+    return held
 
 
 def write_manifest(out: Path, manifest: dict) -> None:
@@ -157,6 +170,7 @@ _BED_FIELDS = {
 def _check_beds(path: Path, beds) -> None:
     if not isinstance(beds, list):
         raise RecordingError(f"{path}: beds must be a list, got {beds!r:.60}")
+    seen: set[str] = set()  # the logs of the beds before
     for k, bed in enumerate(beds):
         if not isinstance(bed, dict):
             raise RecordingError(f"{path}: beds[{k}] must be a JSON object, got {bed!r:.60}")
@@ -169,8 +183,9 @@ def _check_beds(path: Path, beds) -> None:
         # listed twice was replayed twice, every row of its tables doubled.
         if bed["bed"] != k:
             raise RecordingError(f"{path}: beds[{k}] is bed {bed['bed']}: the beds are listed in order from 0")
-        if bed["log"] in (b["log"] for b in beds[:k]):
+        if bed["log"] in seen:
             raise RecordingError(f"{path}: beds[{k}] names the log {bed['log']} of an earlier bed")
+        seen.add(bed["log"])
 
 
 def unfinished(path: Path) -> str | None:

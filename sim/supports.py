@@ -7,8 +7,9 @@ changes (a disk's update depends only on its own supports and the geometry, so i
 disk to its own fixed point is the same as iterating the whole array).
 
 Geometry (DESIGN.md Sec. 3), in the box's frame whatever the direction of gravity (a tilted
-scene is for single-disk tests; pipeline.protocols refuses an experiment with one): j is right of i when x_j > x_i, left when x_j < x_i (a disk
-exactly above or below is on neither side); below when y_j < y_i. The right wall is right, the
+scene is for single-disk tests; pipeline.protocols refuses an experiment with one): j is right
+of i when x_j > x_i, left when x_j < x_i (a disk exactly above or below is on neither side);
+below when y_j < y_i. The right wall is right, the
 left wall left, the base neither. The contact point with a disk is the middle of the overlap
 (for equal disks, the midpoint of the centres); with a side wall, the point on the wall at the
 height of i. i is above its contact chord when its centre lies strictly above the segment that
